@@ -1,0 +1,134 @@
+cmake_minimum_required(VERSION 3.20)
+project(comocap VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Cooperative motion capture SDK: live multi-user avatar poses from ranges")
+
+option(COMOCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(COMOCAP_BUILD_RENDER "Build the OpenGL renderer (OSMesa and GLFW)" ON)
+option(COMOCAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(COMOCAP_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+set(COMOCAP_ARCH "" CACHE STRING "Value for -march (empty = compiler default; 'native' for local benchmarks)")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(GNUInstallDirs)
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+find_package(nlohmann_json 3.10 REQUIRED CONFIG)
+find_package(TinyGLTF 2.7 REQUIRED CONFIG)
+find_package(CLI11 REQUIRED CONFIG)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+
+# Warnings for the project's own code only; third-party headers come in as system includes.
+add_library(comocap_warnings INTERFACE)
+target_compile_options(comocap_warnings INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wno-psabi>
+  $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -Wpedantic>)
+if(COMOCAP_ARCH)
+  add_compile_options(-march=${COMOCAP_ARCH})
+endif()
+if(COMOCAP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---- the core: every layer below the C API, one folder each --------------------------------
+# Layers (data flows down the list): core -> filter -> sim, io -> avatar -> retarget.
+set(COMOCAP_CORE_LAYERS core filter sim io avatar retarget)
+set(COMOCAP_CORE_SOURCES)
+foreach(layer ${COMOCAP_CORE_LAYERS})
+  file(GLOB layer_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/${layer}/*.cpp)
+  list(APPEND COMOCAP_CORE_SOURCES ${layer_sources})
+endforeach()
+add_library(comocap_core STATIC ${COMOCAP_CORE_SOURCES})
+target_include_directories(comocap_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/include> $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/src>)
+target_link_libraries(comocap_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+                      PRIVATE TinyGLTF::TinyGLTF PkgConfig::STB comocap_warnings)
+target_compile_definitions(comocap_core PUBLIC COMOCAP_BUILDING_LIBRARY
+  COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# ---- the published shared library: the C API only ------------------------------------------
+file(GLOB COMOCAP_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/*.cpp)
+add_library(comocap SHARED ${COMOCAP_API_SOURCES})
+add_library(comocap::comocap ALIAS comocap)
+target_link_libraries(comocap PRIVATE comocap_core comocap_warnings)
+target_include_directories(comocap PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(comocap PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+# Only comocap_* symbols leave the library (static libstdc++ parts stay hidden).
+target_link_options(comocap PRIVATE
+  -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map -Wl,--no-undefined)
+set_property(TARGET comocap APPEND PROPERTY LINK_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map)
+# The API layer's object code is also used in-tree by the tool (static, all symbols).
+add_library(comocap_api_static STATIC ${COMOCAP_API_SOURCES})
+target_link_libraries(comocap_api_static PUBLIC comocap_core PRIVATE comocap_warnings)
+
+# ---- the renderer (OpenGL 3.3 core; OSMesa off-screen, GLFW window) --------------------------
+if(COMOCAP_BUILD_RENDER)
+  pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+  find_package(glfw3 3.3 REQUIRED CONFIG)
+  find_package(OpenGL REQUIRED COMPONENTS OpenGL)
+  file(GLOB COMOCAP_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/render/*.cpp)
+  if(COMOCAP_RENDER_SOURCES)
+    add_library(comocap_render STATIC ${COMOCAP_RENDER_SOURCES})
+    # OSMesa must come before libGL on the link line (see docs/renderer.md).
+    target_link_libraries(comocap_render PUBLIC comocap_core PkgConfig::OSMESA glfw OpenGL::OpenGL
+                          PRIVATE PkgConfig::STB comocap_warnings)
+    target_compile_definitions(comocap_render PUBLIC GL_GLEXT_PROTOTYPES
+      COMOCAP_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders")
+  endif()
+endif()
+
+# ---- the command line tool -------------------------------------------------------------------
+file(GLOB COMOCAP_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/comocap/*.cpp)
+add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
+set_target_properties(comocap_tool PROPERTIES OUTPUT_NAME comocap)
+target_link_libraries(comocap_tool PRIVATE comocap_api_static CLI11::CLI11 PkgConfig::STB comocap_warnings)
+if(TARGET comocap_render)
+  target_link_libraries(comocap_tool PRIVATE comocap_render)
+  target_compile_definitions(comocap_tool PRIVATE COMOCAP_HAVE_RENDER=1)
+endif()
+
+# ---- samples, plugin -------------------------------------------------------------------------
+foreach(sub plugin samples)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
+
+# ---- tests -----------------------------------------------------------------------------------
+if(COMOCAP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install: headers, shared library, CMake package, pkg-config ------------------------------
+include(CMakePackageConfigHelpers)
+install(TARGETS comocap EXPORT comocapTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY sdk/include/comocap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT comocapTargets NAMESPACE comocap:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+configure_package_config_file(cmake/comocapConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/comocapConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/comocapConfig.cmake ${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+configure_file(cmake/comocap.pc.in ${CMAKE_BINARY_DIR}/comocap.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/comocap.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

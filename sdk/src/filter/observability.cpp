@@ -1,0 +1,159 @@
+#include "filter/observability.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+
+#include "comocap/comocap.h"
+
+namespace comocap::filter {
+
+namespace {
+Mat3 skew(const Vec3& v) {
+  Mat3 s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+}  // namespace
+
+void ObservabilityMonitor::reset(size_t users, const std::vector<int>& body_user, bool rigid_users,
+                                 double tau_s, double threshold_m) {
+  users_ = users;
+  body_user_ = body_user;
+  rigid_ = rigid_users;
+  tau_ = tau_s;
+  threshold_ = threshold_m;
+  user_info_.assign(users, Decayed6());
+  body_info_.assign(body_user.size(), Decayed3());
+  link_time_.assign(users * users, -std::numeric_limits<double>::infinity());
+  nis_avg_.assign(users, 1.0);
+  gated_avg_.assign(users, 0.0);
+  health_t_.assign(users, 0.0);
+}
+
+double ObservabilityMonitor::decay(double from, double to) const {
+  if (!(to > from)) return 1.0;
+  return std::exp(-(to - from) / tau_);
+}
+
+void ObservabilityMonitor::add_anchor_range(double t, int body, const Vec3& p, const Vec3& u,
+                                            double variance) {
+  Eigen::Matrix<double, 6, 1> j;
+  j << u, p.cross(u);
+  Decayed6& d = user_info_[static_cast<size_t>(body_user_[static_cast<size_t>(body)])];
+  d.info *= decay(d.t, t);
+  d.t = std::max(d.t, t);
+  d.info.noalias() += (j * j.transpose()) / variance;
+  Decayed3& b = body_info_[static_cast<size_t>(body)];
+  b.info *= decay(b.t, t);
+  b.t = std::max(b.t, t);
+  b.info.noalias() += (u * u.transpose()) / variance;
+}
+
+void ObservabilityMonitor::add_fix(double t, int body, const Vec3& p, const Mat3& information) {
+  Eigen::Matrix<double, 3, 6> j;
+  j << Mat3::Identity(), -skew(p);
+  Decayed6& d = user_info_[static_cast<size_t>(body_user_[static_cast<size_t>(body)])];
+  d.info *= decay(d.t, t);
+  d.t = std::max(d.t, t);
+  d.info.noalias() += j.transpose() * information * j;
+  Decayed3& b = body_info_[static_cast<size_t>(body)];
+  b.info *= decay(b.t, t);
+  b.t = std::max(b.t, t);
+  b.info += information;
+}
+
+void ObservabilityMonitor::add_link(double t, int user_a, int user_b) {
+  link_time_[static_cast<size_t>(user_a) * users_ + static_cast<size_t>(user_b)] = t;
+  link_time_[static_cast<size_t>(user_b) * users_ + static_cast<size_t>(user_a)] = t;
+}
+
+void ObservabilityMonitor::add_innovation(double t, int user, double nis, bool gated) {
+  const size_t u = static_cast<size_t>(user);
+  // Per-measurement forgetting with a memory of about 200 measurements.
+  const double alpha = 1.0 / 200.0;
+  (void)t;
+  nis_avg_[u] += alpha * ((gated ? 0.0 : std::min(nis, 100.0)) - nis_avg_[u]) * (gated ? 0.0 : 1.0);
+  gated_avg_[u] += alpha * ((gated ? 1.0 : 0.0) - gated_avg_[u]);
+}
+
+UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<Vec3>& centroids,
+                                        const std::vector<unsigned char>& initialised) const {
+  UserStatus s;
+  const size_t u = static_cast<size_t>(user);
+  s.nis_mean = nis_avg_[u];
+  for (size_t b = 0; b < body_user_.size(); ++b) {
+    if (body_user_[b] == user && !initialised[b]) s.flags |= COMOCAP_STATUS_NOT_INITIALISED;
+  }
+  if (nis_avg_[u] > 5.0 || gated_avg_[u] > 0.5) s.flags |= COMOCAP_STATUS_DIVERGING;
+
+  if (!rigid_) {
+    // Each transceiver on its own: the weakest 3-D direction over the user's transceivers.
+    double worst = 0.0;
+    for (size_t b = 0; b < body_user_.size(); ++b) {
+      if (body_user_[b] != user) continue;
+      const Mat3 info = body_info_[b].info * decay(body_info_[b].t, now);
+      Eigen::SelfAdjointEigenSolver<Mat3> es(info, Eigen::EigenvaluesOnly);
+      const double lmin = std::max(es.eigenvalues()(0), 0.0);
+      const double sigma = lmin > 0.0 ? 1.0 / std::sqrt(lmin) : std::numeric_limits<double>::infinity();
+      worst = std::max(worst, sigma);
+    }
+    s.weakest_sigma = worst;
+    if (worst > threshold_) s.flags |= COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
+    return s;
+  }
+
+  // The group: users linked to this one by inter-user ranges within the last few time constants.
+  std::vector<unsigned char> in_group(users_, 0);
+  in_group[u] = 1;
+  bool grew = true;
+  while (grew) {
+    grew = false;
+    for (size_t a = 0; a < users_; ++a) {
+      if (!in_group[a]) continue;
+      for (size_t b = 0; b < users_; ++b) {
+        if (!in_group[b] && now - link_time_[a * users_ + b] < 3.0 * tau_) {
+          in_group[b] = 1;
+          grew = true;
+        }
+      }
+    }
+  }
+  Mat6d info = Mat6d::Zero();
+  Vec3 centre = Vec3::Zero();
+  int members = 0;
+  for (size_t a = 0; a < users_; ++a) {
+    if (!in_group[a]) continue;
+    info += user_info_[a].info * decay(user_info_[a].t, now);
+    centre += centroids[a];
+    ++members;
+  }
+  centre /= std::max(members, 1);
+  // Express the twist about the group's centre: [dt; dw] (origin) = T [dt'; dw'] (centre).
+  Mat6d T = Mat6d::Identity();
+  T.block<3, 3>(0, 3) = skew(centre);
+  const Mat6d info_c = T.transpose() * info * T;
+  Eigen::SelfAdjointEigenSolver<Mat6d> es(info_c);
+  const double lmin = std::max(es.eigenvalues()(0), 0.0);
+  s.weakest_sigma = lmin > 0.0 ? 1.0 / std::sqrt(lmin) : std::numeric_limits<double>::infinity();
+  if (s.weakest_sigma > threshold_) {
+    const Eigen::Matrix<double, 6, 1> mode = es.eigenvectors().col(0);
+    if (mode.tail<3>().squaredNorm() >= mode.head<3>().squaredNorm()) {
+      s.flags |= COMOCAP_STATUS_ROTATION_UNOBSERVABLE;
+      s.axis = mode.tail<3>().normalized();
+    } else {
+      s.flags |= COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
+    }
+    // Any further null mode of the other kind.
+    for (int k = 1; k < 6; ++k) {
+      if (es.eigenvalues()(k) > 1.0 / (threshold_ * threshold_)) break;
+      const Eigen::Matrix<double, 6, 1> m = es.eigenvectors().col(k);
+      s.flags |= (m.tail<3>().squaredNorm() >= m.head<3>().squaredNorm())
+                     ? COMOCAP_STATUS_ROTATION_UNOBSERVABLE
+                     : COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
+    }
+  }
+  return s;
+}
+
+}  // namespace comocap::filter

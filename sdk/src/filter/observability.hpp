@@ -1,0 +1,67 @@
+// Observability and health monitor.
+//
+// Ranges between body transceivers (intra- and inter-user) do not change when the whole group
+// moves rigidly, so only environment ranges and position fixes tie the group to the room. The
+// monitor keeps, with exponential forgetting, the Fisher information those anchoring measurements
+// give about a rigid motion (translation t, rotation w about the room origin) of each user:
+//   range from p to a fixed e:  d r = u . dt + ((p x u) . dw),   u = (p - e) / |p - e|
+//   position fix of p:          d p = dt - [p]x dw
+// Users linked by inter-user ranges move as one group, so their information is summed. A mode
+// whose standard deviation exceeds a threshold is reported as unobservable. For env-only, which
+// does not tie transceivers to each other, each transceiver is its own group (3-D information).
+// A plain EKF gives no such warning: its covariance, linearised about a wrong estimate, stays
+// small in exactly these directions.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "core/types.hpp"
+
+namespace comocap::filter {
+
+using Mat6d = Eigen::Matrix<double, 6, 6>;
+
+struct UserStatus {
+  uint32_t user_id = 0;
+  uint32_t flags = 0;           // COMOCAP_STATUS_*
+  Vec3 axis = Vec3::Zero();     // worst rotation axis when rotation is unobservable
+  double weakest_sigma = 0.0;   // m (rotation at 1 m lever)
+  double nis_mean = 0.0;
+};
+
+class ObservabilityMonitor {
+ public:
+  // rigid_users: users are held rigid by intra ranges (all methods but env-only).
+  void reset(size_t users, const std::vector<int>& body_user, bool rigid_users, double tau_s,
+             double threshold_m);
+  void add_anchor_range(double t, int body, const Vec3& p, const Vec3& u, double variance);
+  void add_fix(double t, int body, const Vec3& p, const Mat3& information);
+  void add_link(double t, int user_a, int user_b);
+  void add_innovation(double t, int user, double nis, bool gated);
+  // centroids: per user, the centre of its estimated transceivers; initialised: per body.
+  UserStatus status(int user, double now, const std::vector<Vec3>& centroids,
+                    const std::vector<unsigned char>& initialised) const;
+
+ private:
+  struct Decayed6 {
+    Mat6d info = Mat6d::Zero();
+    double t = 0.0;
+  };
+  struct Decayed3 {
+    Mat3 info = Mat3::Zero();
+    double t = 0.0;
+  };
+  double decay(double from, double to) const;
+
+  bool rigid_ = true;
+  double tau_ = 1.0, threshold_ = 0.05;
+  std::vector<int> body_user_;
+  std::vector<Decayed6> user_info_;
+  std::vector<Decayed3> body_info_;
+  std::vector<double> link_time_;  // [users x users], -inf = never
+  std::vector<double> nis_avg_, gated_avg_, health_t_;
+  size_t users_ = 0;
+};
+
+}  // namespace comocap::filter

@@ -1,0 +1,661 @@
+#include "filter/tracker.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "filter/motion_model.hpp"
+#include "filter/range_model.hpp"
+
+namespace comocap::filter {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kMinSigma = 1e-6;  // 1 micrometre: anything smaller is not a physical range sigma
+constexpr double kMaxSigma = 10.0;
+constexpr double kInitWindow = 0.5;  // s: ranges used to multilaterate a transceiver
+constexpr double kUnobservableSigma = 0.05;  // m: a weaker absolute mode is reported
+
+// Upper chi-square quantile for 3 dof with the same tail probability as `g1` for 1 dof.
+double chi2_3_matching(double g1) {
+  const double tail = std::erfc(std::sqrt(g1 / 2.0));
+  auto cdf3 = [](double x) {
+    return std::erf(std::sqrt(x / 2.0)) - std::sqrt(2.0 * x / M_PI) * std::exp(-x / 2.0);
+  };
+  double lo = 0.0, hi = 1000.0;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (1.0 - cdf3(mid) > tail ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+std::string id_str(uint32_t id) { return std::to_string(id); }
+
+}  // namespace
+
+const char* method_name(Method m) {
+  switch (m) {
+    case Method::Comocap: return "comocap";
+    case Method::MsComocap: return "ms-comocap";
+    case Method::EnvOnly: return "env-only";
+    case Method::Joint: return "joint";
+  }
+  return "unknown";
+}
+
+bool method_from_name(const std::string& name, Method* out) {
+  for (Method m : {Method::Comocap, Method::MsComocap, Method::EnvOnly, Method::Joint}) {
+    if (name == method_name(m)) {
+      *out = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+Status TrackerConfig::validate() const {
+  auto bad = [](const std::string& what) { return Status(COMOCAP_ERROR_CONFIG_INVALID, what); };
+  if (static_cast<int>(method) < 0 || static_cast<int>(method) > 3) return bad("unknown method");
+  if (!(process_noise_q > 0.0) || !std::isfinite(process_noise_q)) return bad("process_noise_q must be > 0 and finite");
+  if (!(default_range_sigma >= kMinSigma && default_range_sigma <= kMaxSigma)) return bad("default_range_sigma must lie in [1e-6, 10] m");
+  if (!(gate_chi2 >= 0.0) || !std::isfinite(gate_chi2)) return bad("gate_chi2 must be >= 0 (0 disables the gate)");
+  if (!(selection_fraction > 0.0 && selection_fraction <= 1.0)) return bad("selection_fraction must lie in (0, 1]");
+  if (!(max_range > 0.0) || !std::isfinite(max_range)) return bad("max_range must be > 0 and finite");
+  if (!(time_tolerance >= 0.0) || !std::isfinite(time_tolerance)) return bad("time_tolerance must be >= 0");
+  if (!(group_window >= 0.0 && group_window < 1.0)) return bad("group_window must lie in [0, 1) s");
+  if (max_pending < 1) return bad("max_pending must be >= 1");
+  if (!(initial_position_sigma > 0.0 && initial_position_sigma < 100.0)) return bad("initial_position_sigma must lie in (0, 100) m");
+  if (!(initial_velocity_sigma > 0.0 && initial_velocity_sigma < 100.0)) return bad("initial_velocity_sigma must lie in (0, 100) m/s");
+  return Status::ok();
+}
+
+Tracker::Tracker(const Rig& rig, const TrackerConfig& config)
+    : rig_(rig), config_(config), time_(kNaN) {}
+
+Tracker::~Tracker() = default;
+
+Status Tracker::create(const Rig& rig, const TrackerConfig& config, std::unique_ptr<Tracker>* out) {
+  COMOCAP_RETURN_IF_ERROR(config.validate());
+  COMOCAP_RETURN_IF_ERROR(rig.validate());
+  std::unique_ptr<Tracker> t(new Tracker(rig, config));
+  COMOCAP_RETURN_IF_ERROR(t->init_storage());
+  *out = std::move(t);
+  return Status::ok();
+}
+
+Status Tracker::init_storage() {
+  const auto& users = rig_.users();
+  const auto& trs = rig_.transceivers();
+  node_.assign(trs.size(), Node());
+  user_first_.assign(users.size(), 0);
+  user_count_.assign(users.size(), 0);
+  // Body transceivers grouped by user (users in rig order, transceivers in rig order within).
+  for (size_t u = 0; u < users.size(); ++u) {
+    user_first_[u] = static_cast<int>(body_.size());
+    for (size_t i = 0; i < trs.size(); ++i) {
+      if (trs[i].user != users[u].id) continue;
+      node_[i].body = static_cast<int>(body_.size());
+      body_.push_back({trs[i].id, static_cast<int>(u), static_cast<int>(i)});
+    }
+    user_count_[u] = static_cast<int>(body_.size()) - user_first_[u];
+  }
+  for (size_t i = 0; i < trs.size(); ++i) {
+    if (!trs[i].is_environment()) continue;
+    node_[i].env_position = trs[i].position;
+    node_[i].env_variance = trs[i].position_sigma * trs[i].position_sigma;
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(6 * body_.size());
+  x_ = Eigen::VectorXd::Zero(n);
+  P_ = Eigen::MatrixXd::Zero(n, n);
+  h_ = Eigen::VectorXd::Zero(n);
+  initialised_.assign(body_.size(), 0);
+  ranges_.reserve(config_.max_pending);
+  fixes_.reserve(config_.max_pending);
+  done_.assign(config_.max_pending, 0);
+  scores_.reserve(config_.max_pending);
+  init_range_ = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(body_.size()),
+                                          static_cast<Eigen::Index>(trs.size()), kNaN);
+  init_time_ = init_range_;
+  gate_chi2_3_ = config_.gate_chi2 > 0.0 ? chi2_3_matching(config_.gate_chi2) : 0.0;
+  std::vector<int> body_user(body_.size());
+  for (size_t b = 0; b < body_.size(); ++b) body_user[b] = body_[b].user;
+  monitor_.reset(users.size(), body_user, config_.method != Method::EnvOnly, 1.0,
+                 kUnobservableSigma);
+  return Status::ok();
+}
+
+int Tracker::body_index(uint32_t id) const {
+  const int i = rig_.transceiver_index(id);
+  return i < 0 ? -1 : node_[static_cast<size_t>(i)].body;
+}
+
+// ---- validation and queueing --------------------------------------------------------------------
+
+Status Tracker::check_range(const RangeMeasurement& m) const {
+  if (!std::isfinite(m.time) || !std::isfinite(m.range) || !std::isfinite(m.sigma)) {
+    return {COMOCAP_ERROR_NOT_FINITE, "range " + id_str(m.from) + "-" + id_str(m.to) +
+                                          ": time, range and sigma must be finite"};
+  }
+  if (m.range < 0.0 || m.range > config_.max_range) {
+    return {COMOCAP_ERROR_RANGE_INVALID, "range " + id_str(m.from) + "-" + id_str(m.to) + " of " +
+                                             std::to_string(m.range) + " m is outside [0, " +
+                                             std::to_string(config_.max_range) + "] m"};
+  }
+  if (m.sigma != 0.0 && !(m.sigma >= kMinSigma && m.sigma <= kMaxSigma)) {
+    return {COMOCAP_ERROR_SIGMA_INVALID, "range " + id_str(m.from) + "-" + id_str(m.to) +
+                                             ": sigma must be 0 (default) or in [1e-6, 10] m"};
+  }
+  const int a = rig_.transceiver_index(m.from), b = rig_.transceiver_index(m.to);
+  if (a < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "range names transceiver " + id_str(m.from) + ", which the rig does not have"};
+  if (b < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "range names transceiver " + id_str(m.to) + ", which the rig does not have"};
+  if (a == b) return {COMOCAP_ERROR_SELF_PAIR, "range from transceiver " + id_str(m.from) + " to itself"};
+  if (node_[static_cast<size_t>(a)].body < 0 && node_[static_cast<size_t>(b)].body < 0) {
+    return {COMOCAP_ERROR_ENVIRONMENT_PAIR, "range between environment transceivers " +
+                                                id_str(m.from) + " and " + id_str(m.to) +
+                                                " carries no information about any user"};
+  }
+  if (std::isfinite(time_) && m.time < time_ - config_.time_tolerance) {
+    return {COMOCAP_ERROR_TIME_BACKWARDS, "range at t=" + std::to_string(m.time) +
+                                              " s is older than the tracker time " +
+                                              std::to_string(time_) + " s minus the tolerance"};
+  }
+  return Status::ok();
+}
+
+Status Tracker::push_range(const RangeMeasurement& m) {
+  Status s = check_range(m);
+  if (!s) {
+    ++refused_since_advance_;
+    return s;
+  }
+  if (ranges_.size() >= config_.max_pending) {
+    ++refused_since_advance_;
+    return {COMOCAP_ERROR_QUEUE_FULL, "pending range queue is full (" +
+                                          std::to_string(config_.max_pending) + "); call advance"};
+  }
+  QueuedRange q{m, seq_++, rig_.transceiver_index(m.from), rig_.transceiver_index(m.to)};
+  if (q.m.sigma == 0.0) q.m.sigma = config_.default_range_sigma;
+  ranges_.push_back(q);
+  return Status::ok();
+}
+
+Status Tracker::check_fix(const PositionFix& f) const {
+  if (!std::isfinite(f.time) || !f.position.allFinite() || !f.covariance.allFinite()) {
+    return {COMOCAP_ERROR_NOT_FINITE, "position fix of " + id_str(f.transceiver) + " has a non-finite value"};
+  }
+  const int i = rig_.transceiver_index(f.transceiver);
+  if (i < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "position fix names transceiver " + id_str(f.transceiver) + ", which the rig does not have"};
+  if (node_[static_cast<size_t>(i)].body < 0) {
+    return {COMOCAP_ERROR_NOT_BODY_TRANSCEIVER, "position fix of environment transceiver " + id_str(f.transceiver)};
+  }
+  const double asym = (f.covariance - f.covariance.transpose()).cwiseAbs().maxCoeff();
+  Eigen::LLT<Mat3> llt(f.covariance);
+  if (asym > 1e-12 * std::max(1.0, f.covariance.cwiseAbs().maxCoeff()) || llt.info() != Eigen::Success ||
+      f.covariance.diagonal().minCoeff() < kMinSigma * kMinSigma) {
+    return {COMOCAP_ERROR_COVARIANCE_INVALID, "position fix of " + id_str(f.transceiver) +
+                                                  ": covariance must be symmetric positive definite"};
+  }
+  if (std::isfinite(time_) && f.time < time_ - config_.time_tolerance) {
+    return {COMOCAP_ERROR_TIME_BACKWARDS, "position fix at t=" + std::to_string(f.time) +
+                                              " s is older than the tracker time minus the tolerance"};
+  }
+  return Status::ok();
+}
+
+Status Tracker::push_fix(const PositionFix& f) {
+  Status s = check_fix(f);
+  if (!s) {
+    ++refused_since_advance_;
+    return s;
+  }
+  if (fixes_.size() >= config_.max_pending) {
+    ++refused_since_advance_;
+    return {COMOCAP_ERROR_QUEUE_FULL, "pending fix queue is full; call advance"};
+  }
+  fixes_.push_back({f, seq_++, node_[static_cast<size_t>(rig_.transceiver_index(f.transceiver))].body});
+  return Status::ok();
+}
+
+Status Tracker::set_initial_state(uint32_t id, const Vec3& p, const Vec3& v, double p_sigma,
+                                  double v_sigma) {
+  const int i = rig_.transceiver_index(id);
+  if (i < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "no transceiver " + id_str(id)};
+  const int b = node_[static_cast<size_t>(i)].body;
+  if (b < 0) return {COMOCAP_ERROR_NOT_BODY_TRANSCEIVER, "transceiver " + id_str(id) + " is fixed in the environment"};
+  if (!p.allFinite() || !v.allFinite() || !std::isfinite(p_sigma) || !std::isfinite(v_sigma)) {
+    return {COMOCAP_ERROR_NOT_FINITE, "initial state of " + id_str(id) + " has a non-finite value"};
+  }
+  if (p_sigma > 100.0 || v_sigma > 100.0) {
+    return {COMOCAP_ERROR_SIGMA_INVALID, "initial sigmas must be at most 100"};
+  }
+  if (initialised_[static_cast<size_t>(b)]) {
+    return {COMOCAP_ERROR_CALL_ORDER, "transceiver " + id_str(id) + " is already being tracked"};
+  }
+  init_body(b, p, v, p_sigma > 0.0 ? p_sigma : config_.initial_position_sigma,
+            v_sigma > 0.0 ? v_sigma : config_.initial_velocity_sigma);
+  return Status::ok();
+}
+
+void Tracker::init_body(int body, const Vec3& p, const Vec3& v, double p_sigma, double v_sigma) {
+  const Eigen::Index o = 6 * body;
+  x_.segment<3>(o) = p;
+  x_.segment<3>(o + 3) = v;
+  P_.middleRows(o, 6).setZero();
+  P_.middleCols(o, 6).setZero();
+  P_.block<3, 3>(o, o).diagonal().setConstant(p_sigma * p_sigma);
+  P_.block<3, 3>(o + 3, o + 3).diagonal().setConstant(v_sigma * v_sigma);
+  initialised_[static_cast<size_t>(body)] = 1;
+}
+
+// ---- the filter ------------------------------------------------------------------------------
+
+Status Tracker::advance(double t) {
+  if (!std::isfinite(t)) return {COMOCAP_ERROR_NOT_FINITE, "advance time must be finite"};
+  if (std::isfinite(time_) && t < time_) {
+    return {COMOCAP_ERROR_TIME_BACKWARDS, "advance to t=" + std::to_string(t) +
+                                              " s, before the tracker time " + std::to_string(time_)};
+  }
+  const uint64_t total_used = diag_.total_used, total_gated = diag_.total_gated;
+  diag_ = StepDiagnostics();
+  diag_.total_used = total_used;
+  diag_.total_gated = total_gated;
+  diag_.refused_invalid = refused_since_advance_;
+  refused_since_advance_ = 0;
+
+  auto by_time = [](const auto& l, const auto& r) {
+    return l.m.time < r.m.time || (l.m.time == r.m.time && l.seq < r.seq);
+  };
+  auto fix_by_time = [](const QueuedFix& l, const QueuedFix& r) {
+    return l.f.time < r.f.time || (l.f.time == r.f.time && l.seq < r.seq);
+  };
+  std::sort(ranges_.begin(), ranges_.end(), by_time);
+  std::sort(fixes_.begin(), fixes_.end(), fix_by_time);
+  if (!std::isfinite(time_)) {
+    // First advance: the clock starts at the earliest queued measurement (or t).
+    time_ = t;
+    if (!ranges_.empty()) time_ = std::min(time_, ranges_.front().m.time);
+    if (!fixes_.empty()) time_ = std::min(time_, fixes_.front().f.time);
+  }
+
+  size_t ri = 0, fi = 0;
+  const size_t rn = ranges_.size(), fn = fixes_.size();
+  while (true) {
+    const double rt = ri < rn && ranges_[ri].m.time <= t ? ranges_[ri].m.time : kNaN;
+    const double ft = fi < fn && fixes_[fi].f.time <= t ? fixes_[fi].f.time : kNaN;
+    if (std::isnan(rt) && std::isnan(ft)) break;
+    const double start = std::isnan(rt) ? ft : (std::isnan(ft) ? rt : std::min(rt, ft));
+    const double end = start + config_.group_window;
+    size_t re = ri, fe = fi;
+    while (re < rn && ranges_[re].m.time <= end && ranges_[re].m.time <= t) ++re;
+    while (fe < fn && fixes_[fe].f.time <= end && fixes_[fe].f.time <= t) ++fe;
+    // Measurements older than the tracker time (within the tolerance) are applied at its time.
+    process_step(ri, re, fi, fe, std::max(start, time_));
+    ri = re;
+    fi = fe;
+  }
+  ranges_.erase(ranges_.begin(), ranges_.begin() + static_cast<std::ptrdiff_t>(ri));
+  fixes_.erase(fixes_.begin(), fixes_.begin() + static_cast<std::ptrdiff_t>(fi));
+  predict_to(t);
+  return Status::ok();
+}
+
+void Tracker::predict_to(double t) {
+  const double dt = t - time_;
+  if (dt > 0.0) {
+    predict_in_place(x_, P_, dt, config_.process_noise_q, initialised_.data());
+    time_ = t;
+  }
+}
+
+Vec3 Tracker::node_position(int node) const {
+  const Node& n = node_[static_cast<size_t>(node)];
+  return n.body >= 0 ? Vec3(x_.segment<3>(6 * n.body)) : n.env_position;
+}
+
+bool Tracker::node_known(int node) const {
+  const Node& n = node_[static_cast<size_t>(node)];
+  return n.body < 0 || initialised_[static_cast<size_t>(n.body)];
+}
+
+void Tracker::process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t) {
+  predict_to(t);
+  ++steps_;
+  diag_.offered += (r_end - r_begin) + (f_end - f_begin);
+
+  // Initialisation first: ranges from unknown transceivers to known points feed multilateration.
+  for (size_t i = r_begin; i < r_end; ++i) {
+    const QueuedRange& q = ranges_[i];
+    for (int side = 0; side < 2; ++side) {
+      const int self = side == 0 ? q.a : q.b, other = side == 0 ? q.b : q.a;
+      const int body = node_[static_cast<size_t>(self)].body;
+      if (body < 0 || initialised_[static_cast<size_t>(body)] || !node_known(other)) continue;
+      init_range_(body, other) = q.m.range;
+      init_time_(body, other) = q.m.time;
+    }
+  }
+  for (size_t i = f_begin; i < f_end; ++i) {
+    const QueuedFix& q = fixes_[i];
+    if (!initialised_[static_cast<size_t>(q.body)]) {
+      const double ps = std::sqrt(q.f.covariance.diagonal().maxCoeff());
+      init_body(q.body, q.f.position, Vec3::Zero(), ps, config_.initial_velocity_sigma);
+    }
+  }
+  for (size_t b = 0; b < body_.size(); ++b) {
+    if (!initialised_[b]) try_initialise(static_cast<int>(b), t);
+  }
+
+  const size_t count = r_end - r_begin;
+  std::fill(done_.begin(), done_.begin() + static_cast<std::ptrdiff_t>(count), 0);
+  const int users = static_cast<int>(user_first_.size());
+
+  if (config_.method == Method::Joint || config_.method == Method::EnvOnly) {
+    for (size_t i = f_begin; i < f_end; ++i) process_fix(fixes_[i], -1);
+    for (size_t i = r_begin; i < r_end; ++i) process_range(ranges_[i], -1);
+    return;
+  }
+
+  // comocap / ms-comocap: each user is the target in turn, starting with a rotating one.
+  for (int k = 0; k < users; ++k) {
+    const int target = static_cast<int>((steps_ + static_cast<uint64_t>(k)) % static_cast<uint64_t>(users));
+    drop_reference_blocks(target);
+    for (size_t i = f_begin; i < f_end; ++i) {
+      if (body_[static_cast<size_t>(fixes_[i].body)].user == target) process_fix(fixes_[i], target);
+    }
+    // The target's candidates: ranges with an end on the target not yet used this step.
+    scores_.clear();
+    for (size_t i = r_begin; i < r_end; ++i) {
+      if (done_[i - r_begin]) continue;
+      const QueuedRange& q = ranges_[i];
+      const int ba = node_[static_cast<size_t>(q.a)].body, bb = node_[static_cast<size_t>(q.b)].body;
+      const bool mine = (ba >= 0 && body_[static_cast<size_t>(ba)].user == target) ||
+                        (bb >= 0 && body_[static_cast<size_t>(bb)].user == target);
+      if (!mine) continue;
+      done_[i - r_begin] = 1;
+      scores_.emplace_back(config_.method == Method::MsComocap ? selection_score(q) : 0.0,
+                           static_cast<uint32_t>(i));
+    }
+    size_t keep = scores_.size();
+    if (config_.method == Method::MsComocap && !scores_.empty()) {
+      // Section 3.3: keep the candidates whose predicted uncertainty is largest against their
+      // noise (diagonal of H P H^T over R). nth_element partitions without allocating.
+      keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(scores_.size())));
+      keep = std::min(std::max<size_t>(keep, 1), scores_.size());
+      std::nth_element(scores_.begin(), scores_.begin() + static_cast<std::ptrdiff_t>(keep - 1), scores_.end(),
+                       [](const auto& l, const auto& r) { return l.first > r.first || (l.first == r.first && l.second < r.second); });
+      // Apply the kept ones in arrival order so results do not depend on the partition's order.
+      std::sort(scores_.begin(), scores_.begin() + static_cast<std::ptrdiff_t>(keep),
+                [](const auto& l, const auto& r) { return l.second < r.second; });
+      diag_.deselected += scores_.size() - keep;
+    }
+    for (size_t j = 0; j < keep; ++j) process_range(ranges_[scores_[j].second], target);
+  }
+}
+
+void Tracker::drop_reference_blocks(int target) {
+  const int users = static_cast<int>(user_first_.size());
+  if (users <= 2) return;  // with two users there is no reference-reference block
+  for (int u = 0; u < users; ++u) {
+    if (u == target) continue;
+    for (int v = 0; v < users; ++v) {
+      if (v == target || v == u) continue;
+      P_.block(6 * user_first_[static_cast<size_t>(u)], 6 * user_first_[static_cast<size_t>(v)],
+               6 * user_count_[static_cast<size_t>(u)], 6 * user_count_[static_cast<size_t>(v)])
+          .setZero();
+    }
+  }
+}
+
+double Tracker::selection_score(const QueuedRange& q) const {
+  const Node& na = node_[static_cast<size_t>(q.a)];
+  const Node& nb = node_[static_cast<size_t>(q.b)];
+  if (!node_known(q.a) || !node_known(q.b)) return -1.0;
+  const RangePrediction pr = predict_range(node_position(q.a), node_position(q.b));
+  if (!pr.valid) return -1.0;
+  // H P H^T for a row with +u at a and -u at b.
+  double s = 0.0;
+  if (na.body >= 0) s += pr.unit.dot(P_.block<3, 3>(6 * na.body, 6 * na.body) * pr.unit);
+  if (nb.body >= 0) s += pr.unit.dot(P_.block<3, 3>(6 * nb.body, 6 * nb.body) * pr.unit);
+  if (na.body >= 0 && nb.body >= 0) {
+    s -= 2.0 * pr.unit.dot(P_.block<3, 3>(6 * na.body, 6 * nb.body) * pr.unit);
+  }
+  return s / (q.m.sigma * q.m.sigma);
+}
+
+void Tracker::process_range(const QueuedRange& q, int target_user) {
+  const Node& na = node_[static_cast<size_t>(q.a)];
+  const Node& nb = node_[static_cast<size_t>(q.b)];
+  const bool env_link = na.body < 0 || nb.body < 0;
+  if (config_.method == Method::EnvOnly && !env_link) {
+    ++diag_.deselected;
+    return;
+  }
+  if (!node_known(q.a) || !node_known(q.b)) {
+    ++diag_.deferred;
+    return;
+  }
+  const RangePrediction pr = predict_range(node_position(q.a), node_position(q.b));
+  if (!pr.valid) {
+    ++diag_.gated;
+    ++diag_.total_gated;
+    return;
+  }
+  double variance = q.m.sigma * q.m.sigma + na.env_variance + nb.env_variance;
+  const double innovation = q.m.range - pr.range;  // eq 16
+  double nis = 0.0;
+  const int b1 = na.body >= 0 ? na.body : nb.body;
+  const Vec3 c1 = na.body >= 0 ? pr.unit : Vec3(-pr.unit);
+  const int b2 = (na.body >= 0 && nb.body >= 0) ? nb.body : -1;
+  const bool used =
+      scalar_update(b1, c1, b2, -pr.unit, innovation, variance, target_user, config_.gate_chi2, &nis);
+  if (used) {
+    ++diag_.used;
+    ++diag_.total_used;
+    diag_.nis_sum += nis;
+  } else {
+    ++diag_.gated;
+    ++diag_.total_gated;
+  }
+  const int u1 = body_[static_cast<size_t>(b1)].user;
+  monitor_.add_innovation(q.m.time, u1, nis, !used);
+  if (b2 >= 0 && body_[static_cast<size_t>(b2)].user != u1) {
+    monitor_.add_innovation(q.m.time, body_[static_cast<size_t>(b2)].user, nis, !used);
+  }
+  if (!used) return;
+  if (env_link) {
+    monitor_.add_anchor_range(q.m.time, b1, x_.segment<3>(6 * b1), c1, variance);
+  } else if (body_[static_cast<size_t>(b2)].user != u1) {
+    monitor_.add_link(q.m.time, u1, body_[static_cast<size_t>(b2)].user);
+  }
+}
+
+void Tracker::process_fix(const QueuedFix& q, int target_user) {
+  if (!initialised_[static_cast<size_t>(q.body)]) return;
+  const Eigen::Index o = 6 * q.body;
+  const Vec3 y = q.f.position - x_.segment<3>(o);
+  // Gate on the full 3-D innovation: NIS = y^T S^-1 y with S = P_pp + R (Cholesky solve).
+  const Mat3 S = P_.block<3, 3>(o, o) + q.f.covariance;
+  Eigen::LLT<Mat3> llt(S);
+  if (llt.info() != Eigen::Success) {
+    ++diag_.gated;
+    ++diag_.total_gated;
+    return;
+  }
+  const double nis3 = y.dot(llt.solve(y));
+  if (gate_chi2_3_ > 0.0 && nis3 > gate_chi2_3_) {
+    ++diag_.gated;
+    ++diag_.total_gated;
+    monitor_.add_innovation(q.f.time, body_[static_cast<size_t>(q.body)].user, nis3 / 3.0, true);
+    return;
+  }
+  // Whiten R = L L^T: rows of L^-1 H are independent unit-variance scalar measurements.
+  Eigen::LLT<Mat3> rllt(q.f.covariance);
+  const Mat3 Linv = rllt.matrixL().solve(Mat3::Identity());
+  const Vec3 yw = Linv * q.f.position;
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 c = Linv.row(k).transpose();
+    const double innovation = yw(k) - c.dot(x_.segment<3>(o));
+    double nis = 0.0;
+    scalar_update(q.body, c, -1, Vec3::Zero(), innovation, 1.0, target_user, 0.0, &nis);
+  }
+  ++diag_.used;
+  ++diag_.total_used;
+  diag_.nis_sum += nis3 / 3.0;
+  monitor_.add_innovation(q.f.time, body_[static_cast<size_t>(q.body)].user, nis3 / 3.0, false);
+  monitor_.add_fix(q.f.time, q.body, x_.segment<3>(o), llt.solve(Mat3::Identity()));
+}
+
+bool Tracker::scalar_update(int b1, const Vec3& c1, int b2, const Vec3& c2, double innovation,
+                            double variance, int target_user, double gate, double* nis) {
+  const Eigen::Index o1 = 6 * b1, o2 = 6 * b2;
+  // Step 1: h = P H^T from the six non-zero columns of H only.
+  h_.noalias() = P_.middleCols<3>(o1) * c1;
+  if (b2 >= 0) h_.noalias() += P_.middleCols<3>(o2) * c2;
+  // Step 2: innovation variance s = H P H^T + R, and the gate on NIS = y^2 / s.
+  double hph = c1.dot(h_.segment<3>(o1));
+  if (b2 >= 0) hph += c2.dot(h_.segment<3>(o2));
+  const double s = hph + variance;
+  *nis = innovation * innovation / s;
+  if (!(s > 0.0) || (gate > 0.0 && *nis > gate)) return false;
+  // Step 3: gain K = h / s, kept as g = h / sqrt(s) so that the covariance update
+  // P <- P - g g^T (the Joseph form with the optimal gain) is symmetric to the last bit.
+  const double root = std::sqrt(s);
+  h_ /= root;
+  x_.noalias() += h_ * (innovation / root);
+  // Step 4: the covariance, over the blocks the method keeps.
+  if (config_.method == Method::Joint || target_user < 0 || user_first_.size() <= 2) {
+    for (Eigen::Index j = 0; j < h_.size(); ++j) {
+      const double gj = h_(j);
+      if (gj != 0.0) P_.col(j).noalias() -= h_ * gj;
+    }
+    return true;
+  }
+  // comocap: the target's columns (all rows), each reference user's own block, and the target's
+  // rows mirrored from its columns. Reference-reference blocks stay dropped.
+  const Eigen::Index t0 = 6 * user_first_[static_cast<size_t>(target_user)];
+  const Eigen::Index tn = 6 * user_count_[static_cast<size_t>(target_user)];
+  for (Eigen::Index j = t0; j < t0 + tn; ++j) P_.col(j).noalias() -= h_ * h_(j);
+  for (size_t u = 0; u < user_first_.size(); ++u) {
+    if (static_cast<int>(u) == target_user) continue;
+    const Eigen::Index u0 = 6 * user_first_[u], un = 6 * user_count_[u];
+    for (Eigen::Index j = u0; j < u0 + un; ++j) {
+      P_.col(j).segment(u0, un).noalias() -= h_.segment(u0, un) * h_(j);
+    }
+    P_.block(t0, u0, tn, un) = P_.block(u0, t0, un, tn).transpose();
+  }
+  return true;
+}
+
+bool Tracker::try_initialise(int body, double t) {
+  // Multilateration: least squares on |p - a_i| = r_i over known anchors heard recently.
+  // Linear start (differences of squared ranges), then Gauss-Newton on the ranges themselves.
+  constexpr int kMaxAnchors = 64;
+  Vec3 anchors[kMaxAnchors];
+  double ranges[kMaxAnchors];
+  int n = 0;
+  for (Eigen::Index k = 0; k < init_range_.cols() && n < kMaxAnchors; ++k) {
+    const double r = init_range_(body, k);
+    if (std::isnan(r) || t - init_time_(body, k) > kInitWindow || !node_known(static_cast<int>(k))) continue;
+    anchors[n] = node_position(static_cast<int>(k));
+    ranges[n] = r;
+    ++n;
+  }
+  if (n < 4) return false;
+  Eigen::Matrix3d AtA = Eigen::Matrix3d::Zero();
+  Vec3 Atb = Vec3::Zero();
+  for (int i = 1; i < n; ++i) {
+    const Vec3 row = 2.0 * (anchors[i] - anchors[0]);
+    const double rhs = ranges[0] * ranges[0] - ranges[i] * ranges[i] + anchors[i].squaredNorm() -
+                       anchors[0].squaredNorm();
+    AtA += row * row.transpose();
+    Atb += row * rhs;
+  }
+  Eigen::SelfAdjointEigenSolver<Mat3> es(AtA, Eigen::EigenvaluesOnly);
+  if (es.eigenvalues()(0) < 1e-3 * std::max(es.eigenvalues()(2), 1e-12)) return false;  // coplanar anchors
+  Vec3 p = AtA.ldlt().solve(Atb);
+  for (int it = 0; it < 10; ++it) {
+    Mat3 JtJ = Mat3::Zero();
+    Vec3 Jtr = Vec3::Zero();
+    for (int i = 0; i < n; ++i) {
+      const RangePrediction pr = predict_range(p, anchors[i]);
+      if (!pr.valid) continue;
+      JtJ += pr.unit * pr.unit.transpose();
+      Jtr += pr.unit * (ranges[i] - pr.range);
+    }
+    const Vec3 step = JtJ.ldlt().solve(Jtr);
+    p += step;
+    if (step.norm() < 1e-9) break;
+  }
+  double sq = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double e = (p - anchors[i]).norm() - ranges[i];
+    sq += e * e;
+  }
+  const double rms = std::sqrt(sq / n);
+  if (!p.allFinite() || rms > 0.25) return false;
+  init_body(body, p, Vec3::Zero(), std::max(config_.initial_position_sigma, 3.0 * rms),
+            config_.initial_velocity_sigma);
+  return true;
+}
+
+// ---- results ---------------------------------------------------------------------------------
+
+bool Tracker::estimate(uint32_t id, TransceiverEstimate* out) const {
+  const int i = rig_.transceiver_index(id);
+  if (i < 0) return false;
+  const TransceiverDesc& d = rig_.transceivers()[static_cast<size_t>(i)];
+  out->id = id;
+  out->user = d.user;
+  const int b = node_[static_cast<size_t>(i)].body;
+  if (b < 0) {
+    out->initialised = true;
+    out->position = d.position;
+    out->velocity.setZero();
+    out->covariance = Mat3::Identity() * (d.position_sigma * d.position_sigma);
+    return true;
+  }
+  out->initialised = initialised_[static_cast<size_t>(b)] != 0;
+  out->position = x_.segment<3>(6 * b);
+  out->velocity = x_.segment<3>(6 * b + 3);
+  out->covariance = P_.block<3, 3>(6 * b, 6 * b);
+  return true;
+}
+
+bool Tracker::relative(uint32_t a, uint32_t b, Vec3* offset, Mat3* covariance) const {
+  TransceiverEstimate ea, eb;
+  if (!estimate(a, &ea) || !estimate(b, &eb) || !ea.initialised || !eb.initialised) return false;
+  *offset = eb.position - ea.position;
+  Mat3 c = ea.covariance + eb.covariance;
+  const int ba = body_index(a), bb = body_index(b);
+  if (ba >= 0 && bb >= 0) {
+    const Mat3 cross = P_.block<3, 3>(6 * ba, 6 * bb);
+    c -= cross + cross.transpose();
+  }
+  *covariance = 0.5 * (c + c.transpose());
+  return true;
+}
+
+UserStatus Tracker::user_status(uint32_t user_id) const {
+  UserStatus s;
+  const int u = rig_.user_index(user_id);
+  if (u < 0) return s;
+  std::vector<Vec3> centroids(user_first_.size(), Vec3::Zero());
+  for (size_t v = 0; v < user_first_.size(); ++v) {
+    int n = 0;
+    for (int k = 0; k < user_count_[v]; ++k) {
+      const int b = user_first_[v] + k;
+      if (!initialised_[static_cast<size_t>(b)]) continue;
+      centroids[v] += x_.segment<3>(6 * b);
+      ++n;
+    }
+    if (n) centroids[v] /= n;
+  }
+  s = monitor_.status(u, std::isfinite(time_) ? time_ : 0.0, centroids, initialised_);
+  s.user_id = user_id;
+  return s;
+}
+
+}  // namespace comocap::filter

@@ -1,0 +1,157 @@
+// The cooperative EKF (paper section 3) and its variants, behind one class.
+//
+// State: every body transceiver's [p, v] (6 numbers), users' blocks contiguous in rig order, so
+// the aggregate state of eq 3 is x and its covariance P (dense, allocated once). The methods differ
+// in which measurements they use and which covariance blocks they keep:
+//   joint     - every block (the exact EKF over all users);
+//   comocap   - per step each user is the target in turn; while user T is the target, blocks
+//               (T, *) and (*, T) and each user's own block are kept, reference-reference blocks
+//               are dropped (eqs 3-5: "we do not maintain error covariances between the reference
+//               user filters");
+//   ms-comocap- comocap with measurement selection (section 3.3);
+//   env-only  - environment ranges and position fixes only.
+// Updates are scalar (one range at a time), in the symmetric rank-one form of the Joseph update
+// (see docs/filter.md); position fixes are whitened into three scalar rows.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/rig.hpp"
+#include "core/status.hpp"
+#include "core/types.hpp"
+#include "filter/observability.hpp"
+
+namespace comocap::filter {
+
+enum class Method { Comocap = 0, MsComocap = 1, EnvOnly = 2, Joint = 3 };
+const char* method_name(Method m);
+bool method_from_name(const std::string& name, Method* out);
+
+struct TrackerConfig {
+  Method method = Method::Comocap;
+  double process_noise_q = 10.0;      // m^2/s^3
+  double default_range_sigma = 0.002; // m
+  double gate_chi2 = 16.0;            // 1-dof NIS gate, 0 = off
+  double selection_fraction = 2.0 / 3.0;
+  double max_range = 100.0;           // m
+  double time_tolerance = 0.05;       // s
+  double group_window = 0.0;          // s
+  uint32_t max_pending = 65536;
+  double initial_position_sigma = 0.05;
+  double initial_velocity_sigma = 0.5;
+  Status validate() const;
+};
+
+struct TransceiverEstimate {
+  uint32_t id = 0;
+  uint32_t user = kEnvironmentUser;
+  bool initialised = false;
+  Vec3 position = Vec3::Zero();
+  Vec3 velocity = Vec3::Zero();
+  Mat3 covariance = Mat3::Zero();
+};
+
+struct StepDiagnostics {
+  uint64_t offered = 0, used = 0, gated = 0, deselected = 0, deferred = 0, refused_invalid = 0;
+  double nis_sum = 0.0;
+  uint64_t total_used = 0, total_gated = 0;
+  double nis_mean() const { return used ? nis_sum / static_cast<double>(used) : 0.0; }
+};
+
+class Tracker {
+ public:
+  static Status create(const Rig& rig, const TrackerConfig& config, std::unique_ptr<Tracker>* out);
+  ~Tracker();
+
+  // Validation alone (no state change); push_* call it.
+  Status check_range(const RangeMeasurement& m) const;
+  Status check_fix(const PositionFix& f) const;
+  Status push_range(const RangeMeasurement& m);
+  Status push_fix(const PositionFix& f);
+  Status set_initial_state(uint32_t id, const Vec3& p, const Vec3& v, double p_sigma, double v_sigma);
+  Status advance(double t);
+
+  double time() const { return time_; }
+  const TrackerConfig& config() const { return config_; }
+  const Rig& rig() const { return rig_; }
+  // Estimates; false for an unknown id. Environment transceivers report their fixed position.
+  bool estimate(uint32_t id, TransceiverEstimate* out) const;
+  // position(b) - position(a) and its covariance; false for unknown ids or uninitialised ones.
+  bool relative(uint32_t a, uint32_t b, Vec3* offset, Mat3* covariance) const;
+  const StepDiagnostics& diagnostics() const { return diag_; }
+  UserStatus user_status(uint32_t user_id) const;
+
+  // For tests and benchmarks: the aggregate state and covariance, body transceivers in rig order.
+  const Eigen::VectorXd& state() const { return x_; }
+  const Eigen::MatrixXd& covariance() const { return P_; }
+  int body_index(uint32_t id) const;  // index among body transceivers, or -1
+  size_t body_count() const { return body_.size(); }
+  size_t pending() const { return ranges_.size() + fixes_.size(); }
+
+ private:
+  struct Body {
+    uint32_t id;
+    int user;  // user index
+    int rig_index;
+  };
+  struct Node {  // any transceiver: body (body >= 0) or environment
+    int body = -1;
+    Vec3 env_position = Vec3::Zero();
+    double env_variance = 0.0;
+  };
+  struct QueuedRange {
+    RangeMeasurement m;
+    uint64_t seq;
+    int a, b;  // node indices
+  };
+  struct QueuedFix {
+    PositionFix f;
+    uint64_t seq;
+    int body;
+  };
+
+  Tracker(const Rig& rig, const TrackerConfig& config);
+  Status init_storage();
+  void predict_to(double t);
+  void process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t);
+  void process_range(const QueuedRange& q, int target_user);
+  void process_fix(const QueuedFix& q, int target_user);
+  // A scalar update with H = c1 on body b1's position and c2 on b2's (b2 < 0: none).
+  // Returns false when gated.
+  bool scalar_update(int b1, const Vec3& c1, int b2, const Vec3& c2, double innovation,
+                     double variance, int target_user, double gate, double* nis);
+  void drop_reference_blocks(int target_user);
+  double selection_score(const QueuedRange& q) const;
+  bool try_initialise(int body, double t);
+  void init_body(int body, const Vec3& p, const Vec3& v, double p_sigma, double v_sigma);
+  Vec3 node_position(int node) const;
+  bool node_known(int node) const;
+
+  Rig rig_;
+  TrackerConfig config_;
+  double time_;  // NaN before the first advance
+  std::vector<Body> body_;
+  std::vector<Node> node_;                 // by rig transceiver index
+  std::vector<int> user_first_, user_count_;  // body range per user index
+  Eigen::VectorXd x_;
+  Eigen::MatrixXd P_;
+  std::vector<unsigned char> initialised_;
+  Eigen::VectorXd h_;  // scratch: P H^T
+  std::vector<QueuedRange> ranges_;
+  std::vector<QueuedFix> fixes_;
+  std::vector<unsigned char> done_;         // scratch per range in a step
+  std::vector<std::pair<double, uint32_t>> scores_;  // scratch for selection
+  // Initialisation: the latest range from each uninitialised body to each node.
+  Eigen::MatrixXd init_range_, init_time_;  // [body x node]
+  uint64_t seq_ = 0;
+  uint64_t steps_ = 0;
+  uint64_t refused_since_advance_ = 0;
+  double gate_chi2_3_ = 0.0;
+  StepDiagnostics diag_;
+  ObservabilityMonitor monitor_;
+};
+
+}  // namespace comocap::filter

@@ -1,0 +1,41 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One GoogleTest executable per test file: tests/<layer>/<module>_test.cpp -> test_<layer>_<module>.
+# Layers link what they test: api tests see only the shared library's C API.
+function(comocap_add_layer_tests layer)
+  file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*_test.cpp)
+  foreach(src ${test_sources})
+    get_filename_component(stem ${src} NAME_WE)
+    string(REGEX REPLACE "_test$" "" module ${stem})
+    set(target test_${layer}_${module})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE GTest::gtest_main comocap_warnings ${ARGN})
+    target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${target} PRIVATE
+      COMOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+      COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data"
+      COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer})
+  endforeach()
+endfunction()
+
+comocap_add_layer_tests(core comocap_core)
+comocap_add_layer_tests(filter comocap_core)
+comocap_add_layer_tests(sim comocap_core)
+comocap_add_layer_tests(io comocap_core)
+comocap_add_layer_tests(avatar comocap_core)
+comocap_add_layer_tests(retarget comocap_core)
+comocap_add_layer_tests(api comocap)
+comocap_add_layer_tests(tool comocap_api_static)
+if(TARGET comocap_render)
+  comocap_add_layer_tests(render comocap_render)
+endif()
+
+# The installed package: install to a scratch prefix, then build and run a C99 program against it
+# with find_package and with pkg-config.
+add_test(NAME install_consumer_c99
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
+          -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DC_COMPILER=${CMAKE_C_COMPILER}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+set_tests_properties(install_consumer_c99 PROPERTIES LABELS install TIMEOUT 300)
