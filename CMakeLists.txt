@@ -117,6 +117,10 @@ if(COMOCAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+if(COMOCAP_FUZZ)
+  add_subdirectory(tests/fuzz ${CMAKE_BINARY_DIR}/fuzz)
+endif()
+
 # ---- install: headers, shared library, CMake package, pkg-config ------------------------------
 include(CMakePackageConfigHelpers)
 install(TARGETS comocap EXPORT comocapTargets
