@@ -134,5 +134,6 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/comocapConfig.cmake ${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+file(RELATIVE_PATH COMOCAP_PC_UP /root/${CMAKE_INSTALL_LIBDIR}/pkgconfig /root)
 configure_file(cmake/comocap.pc.in ${CMAKE_BINARY_DIR}/comocap.pc @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/comocap.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -2,6 +2,7 @@
 // (white-noise acceleration of spectral density q), rooms of anchors, and noisy ranges.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <random>
 #include <vector>
 

@@ -27,9 +27,6 @@ run(${CMAKE_COMMAND} --build ${WORK_DIR}/consumer-build)
 run(${WORK_DIR}/consumer-build/consumer)
 
 # 2) pkg-config, plain C compiler command line
-execute_process(COMMAND pkg-config --cflags --libs comocap
-  RESULT_VARIABLE rc OUTPUT_VARIABLE flags OUTPUT_STRIP_TRAILING_WHITESPACE
-  ENV{PKG_CONFIG_PATH}=${prefix}/lib/pkgconfig)
 set(ENV{PKG_CONFIG_PATH} ${prefix}/lib/pkgconfig)
 execute_process(COMMAND pkg-config --cflags --libs comocap
   RESULT_VARIABLE rc OUTPUT_VARIABLE flags OUTPUT_STRIP_TRAILING_WHITESPACE)

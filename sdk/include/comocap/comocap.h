@@ -229,7 +229,7 @@ typedef struct comocap_tracker_config {
   const void* next;
   comocap_method method;
   double process_noise_q;      /**< PV model spectral density q (m^2/s^3), eqs 7-9; > 0 */
-  double default_range_sigma;  /**< used when a measurement's sigma is 0 (m); > 0 */
+  double default_range_sigma;  /**< for ranges flagged COMOCAP_RANGE_FLAG_DEFAULT_SIGMA (m); > 0 */
   double gate_chi2;            /**< innovation gate on NIS (1 dof); 0 disables gating */
   double selection_fraction;   /**< ms-comocap: fraction of candidates kept, in (0, 1] */
   double max_range;            /**< ranges above this are refused (m) */
@@ -265,6 +265,7 @@ COMOCAP_API const char* comocap_tracker_last_error(comocap_tracker tracker);
 
 /** Flags on a range measurement. */
 #define COMOCAP_RANGE_FLAG_NLOS_SUSPECTED 0x1u /**< the sender suspects a non-line-of-sight path */
+#define COMOCAP_RANGE_FLAG_DEFAULT_SIGMA 0x2u  /**< ignore sigma, use config.default_range_sigma */
 
 typedef struct comocap_range_measurement {
   comocap_structure_type type; /**< COMOCAP_TYPE_RANGE_MEASUREMENT */
@@ -273,7 +274,7 @@ typedef struct comocap_range_measurement {
   uint32_t from_id;            /**< transceiver ids: at least one worn by a user */
   uint32_t to_id;
   double range;                /**< m, >= 0 and <= config.max_range */
-  double sigma;                /**< m, > 0; 0 means config.default_range_sigma */
+  double sigma;                /**< m, in [1e-6, 10]; ignored with COMOCAP_RANGE_FLAG_DEFAULT_SIGMA */
   uint32_t flags;              /**< COMOCAP_RANGE_FLAG_* */
 } comocap_range_measurement;
 #define COMOCAP_RANGE_MEASUREMENT_INIT \

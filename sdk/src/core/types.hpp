@@ -18,10 +18,11 @@ struct RangeMeasurement {
   uint32_t from = 0;   // transceiver ids
   uint32_t to = 0;
   double range = 0.0;  // m
-  double sigma = 0.0;  // m, 0 = the tracker's default
+  double sigma = 0.0;  // m; ignored with kRangeFlagDefaultSigma
   uint32_t flags = 0;  // kRangeFlag*
 };
 inline constexpr uint32_t kRangeFlagNlosSuspected = 0x1u;
+inline constexpr uint32_t kRangeFlagDefaultSigma = 0x2u;
 
 // A body transceiver's position in the room frame from another tracking system (a headset).
 struct PositionFix {

@@ -1,6 +1,7 @@
 #include "filter/observability.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <cmath>
 #include <limits>
 
@@ -36,6 +37,11 @@ double ObservabilityMonitor::decay(double from, double to) const {
   return std::exp(-(to - from) / tau_);
 }
 
+double ObservabilityMonitor::decay_single(double from, double to) const {
+  if (!(to > from)) return 1.0;
+  return std::exp(-(to - from) / kSingleTau);
+}
+
 void ObservabilityMonitor::add_anchor_range(double t, int body, const Vec3& p, const Vec3& u,
                                             double variance) {
   Eigen::Matrix<double, 6, 1> j;
@@ -45,7 +51,7 @@ void ObservabilityMonitor::add_anchor_range(double t, int body, const Vec3& p, c
   d.t = std::max(d.t, t);
   d.info.noalias() += (j * j.transpose()) / variance;
   Decayed3& b = body_info_[static_cast<size_t>(body)];
-  b.info *= decay(b.t, t);
+  b.info *= decay_single(b.t, t);
   b.t = std::max(b.t, t);
   b.info.noalias() += (u * u.transpose()) / variance;
 }
@@ -58,7 +64,7 @@ void ObservabilityMonitor::add_fix(double t, int body, const Vec3& p, const Mat3
   d.t = std::max(d.t, t);
   d.info.noalias() += j.transpose() * information * j;
   Decayed3& b = body_info_[static_cast<size_t>(body)];
-  b.info *= decay(b.t, t);
+  b.info *= decay_single(b.t, t);
   b.t = std::max(b.t, t);
   b.info += information;
 }
@@ -92,7 +98,7 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
     double worst = 0.0;
     for (size_t b = 0; b < body_user_.size(); ++b) {
       if (body_user_[b] != user) continue;
-      const Mat3 info = body_info_[b].info * decay(body_info_[b].t, now);
+      const Mat3 info = body_info_[b].info * decay_single(body_info_[b].t, now);
       Eigen::SelfAdjointEigenSolver<Mat3> es(info, Eigen::EigenvaluesOnly);
       const double lmin = std::max(es.eigenvalues()(0), 0.0);
       const double sigma = lmin > 0.0 ? 1.0 / std::sqrt(lmin) : std::numeric_limits<double>::infinity();
@@ -137,21 +143,22 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
   const double lmin = std::max(es.eigenvalues()(0), 0.0);
   s.weakest_sigma = lmin > 0.0 ? 1.0 / std::sqrt(lmin) : std::numeric_limits<double>::infinity();
   if (s.weakest_sigma > threshold_) {
-    const Eigen::Matrix<double, 6, 1> mode = es.eigenvectors().col(0);
-    if (mode.tail<3>().squaredNorm() >= mode.head<3>().squaredNorm()) {
+    // The weak modes N (columns); rotation is unobservable when some weak mode turns the group
+    // (its rotation rows are not zero), translation when a pure translation lies in span(N).
+    const double limit = 1.0 / (threshold_ * threshold_);
+    int k = 0;
+    while (k < 6 && es.eigenvalues()(k) < limit) ++k;
+    const Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6> N = es.eigenvectors().leftCols(k);
+    const Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 6> Nr = N.bottomRows<3>();
+    Eigen::JacobiSVD<Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 6>> svd(Nr, Eigen::ComputeFullU);
+    const auto sv = svd.singularValues();
+    int rot_rank = 0;
+    for (Eigen::Index i = 0; i < sv.size(); ++i) rot_rank += sv(i) > 0.05 ? 1 : 0;
+    if (rot_rank > 0) {
       s.flags |= COMOCAP_STATUS_ROTATION_UNOBSERVABLE;
-      s.axis = mode.tail<3>().normalized();
-    } else {
-      s.flags |= COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
+      s.axis = svd.matrixU().col(0);
     }
-    // Any further null mode of the other kind.
-    for (int k = 1; k < 6; ++k) {
-      if (es.eigenvalues()(k) > 1.0 / (threshold_ * threshold_)) break;
-      const Eigen::Matrix<double, 6, 1> m = es.eigenvectors().col(k);
-      s.flags |= (m.tail<3>().squaredNorm() >= m.head<3>().squaredNorm())
-                     ? COMOCAP_STATUS_ROTATION_UNOBSERVABLE
-                     : COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
-    }
+    if (k > rot_rank) s.flags |= COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
   }
   return s;
 }

@@ -53,6 +53,12 @@ class ObservabilityMonitor {
     double t = 0.0;
   };
   double decay(double from, double to) const;
+  double decay_single(double from, double to) const;
+  // A lone transceiver's information forgets within 0.1 s: the geometry it would gain from its own
+  // motion is not to be trusted, since under the PV model with a human-motion q its position
+  // diffuses by sqrt(q T^3 / 3), centimetres, over that time. A rigid group's null modes (rotation
+  // about the anchors) are exact at every instant, so its information may be kept longer (tau).
+  static constexpr double kSingleTau = 0.1;
 
   bool rigid_ = true;
   double tau_ = 1.0, threshold_ = 0.05;

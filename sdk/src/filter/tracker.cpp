@@ -145,9 +145,9 @@ Status Tracker::check_range(const RangeMeasurement& m) const {
                                              std::to_string(m.range) + " m is outside [0, " +
                                              std::to_string(config_.max_range) + "] m"};
   }
-  if (m.sigma != 0.0 && !(m.sigma >= kMinSigma && m.sigma <= kMaxSigma)) {
-    return {COMOCAP_ERROR_SIGMA_INVALID, "range " + id_str(m.from) + "-" + id_str(m.to) +
-                                             ": sigma must be 0 (default) or in [1e-6, 10] m"};
+  if (!(m.flags & kRangeFlagDefaultSigma) && !(m.sigma >= kMinSigma && m.sigma <= kMaxSigma)) {
+    return {COMOCAP_ERROR_SIGMA_INVALID, "range " + id_str(m.from) + "-" + id_str(m.to) + ": sigma " +
+                                             std::to_string(m.sigma) + " m is outside [1e-6, 10] m"};
   }
   const int a = rig_.transceiver_index(m.from), b = rig_.transceiver_index(m.to);
   if (a < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "range names transceiver " + id_str(m.from) + ", which the rig does not have"};
@@ -178,7 +178,7 @@ Status Tracker::push_range(const RangeMeasurement& m) {
                                           std::to_string(config_.max_pending) + "); call advance"};
   }
   QueuedRange q{m, seq_++, rig_.transceiver_index(m.from), rig_.transceiver_index(m.to)};
-  if (q.m.sigma == 0.0) q.m.sigma = config_.default_range_sigma;
+  if (q.m.flags & kRangeFlagDefaultSigma) q.m.sigma = config_.default_range_sigma;
   ranges_.push_back(q);
   return Status::ok();
 }
@@ -449,6 +449,9 @@ void Tracker::process_range(const QueuedRange& q, int target_user) {
   const int b1 = na.body >= 0 ? na.body : nb.body;
   const Vec3 c1 = na.body >= 0 ? pr.unit : Vec3(-pr.unit);
   const int b2 = (na.body >= 0 && nb.body >= 0) ? nb.body : -1;
+  // The anchoring geometry for the monitor, taken where H was linearised (so that the rigid
+  // modes it tests stay exactly in the null space of the rows it accumulates).
+  const Vec3 linearised_at = x_.segment<3>(6 * b1);
   const bool used =
       scalar_update(b1, c1, b2, -pr.unit, innovation, variance, target_user, config_.gate_chi2, &nis);
   if (used) {
@@ -466,7 +469,7 @@ void Tracker::process_range(const QueuedRange& q, int target_user) {
   }
   if (!used) return;
   if (env_link) {
-    monitor_.add_anchor_range(q.m.time, b1, x_.segment<3>(6 * b1), c1, variance);
+    monitor_.add_anchor_range(q.m.time, b1, linearised_at, c1, variance);
   } else if (body_[static_cast<size_t>(b2)].user != u1) {
     monitor_.add_link(q.m.time, u1, body_[static_cast<size_t>(b2)].user);
   }
@@ -476,6 +479,7 @@ void Tracker::process_fix(const QueuedFix& q, int target_user) {
   if (!initialised_[static_cast<size_t>(q.body)]) return;
   const Eigen::Index o = 6 * q.body;
   const Vec3 y = q.f.position - x_.segment<3>(o);
+  const Vec3 linearised_at = x_.segment<3>(o);
   // Gate on the full 3-D innovation: NIS = y^T S^-1 y with S = P_pp + R (Cholesky solve).
   const Mat3 S = P_.block<3, 3>(o, o) + q.f.covariance;
   Eigen::LLT<Mat3> llt(S);
@@ -505,7 +509,7 @@ void Tracker::process_fix(const QueuedFix& q, int target_user) {
   ++diag_.total_used;
   diag_.nis_sum += nis3 / 3.0;
   monitor_.add_innovation(q.f.time, body_[static_cast<size_t>(q.body)].user, nis3 / 3.0, false);
-  monitor_.add_fix(q.f.time, q.body, x_.segment<3>(o), llt.solve(Mat3::Identity()));
+  monitor_.add_fix(q.f.time, q.body, linearised_at, rllt.solve(Mat3::Identity()));
 }
 
 bool Tracker::scalar_update(int b1, const Vec3& c1, int b2, const Vec3& c2, double innovation,

@@ -1,0 +1,76 @@
+// Rigs: building, validation and the JSON rig file, including malformed files.
+#include "core/rig.hpp"
+
+#include <gtest/gtest.h>
+
+namespace comocap {
+namespace {
+
+const char* kGood = R"({
+  "users": [{"id": 1, "name": "alice", "transceivers": [{"id": 10, "name": "head"}, {"id": 11}]},
+            {"id": 2, "transceivers": [{"id": 20}]}],
+  "environment": [{"id": 100, "name": "corner", "position": [0, 2.5, 0], "sigma": 0.001}]
+})";
+
+TEST(Rig, ParsesAndRoundTrips) {
+  Rig rig;
+  ASSERT_TRUE(parse_rig_json(kGood, "good.json", &rig));
+  EXPECT_EQ(rig.users().size(), 2u);
+  EXPECT_EQ(rig.body_count(), 3u);
+  EXPECT_EQ(rig.environment_count(), 1u);
+  EXPECT_TRUE(rig.validate());
+  const TransceiverDesc& c = rig.transceivers()[static_cast<size_t>(rig.transceiver_index(100))];
+  EXPECT_TRUE(c.position.isApprox(Vec3(0, 2.5, 0)));
+  EXPECT_DOUBLE_EQ(c.position_sigma, 0.001);
+  Rig again;
+  ASSERT_TRUE(parse_rig_json(rig_to_json(rig), "round trip", &again));
+  EXPECT_EQ(rig_to_json(again), rig_to_json(rig));
+}
+
+TEST(Rig, MalformedFilesNameTheProblem) {
+  struct Case {
+    const char* text;
+    comocap_result code;
+    const char* mentions;
+  };
+  const Case cases[] = {
+      {"{", COMOCAP_ERROR_PARSE, "not valid JSON"},
+      {"[]", COMOCAP_ERROR_PARSE, "top level"},
+      {R"({"users": 3})", COMOCAP_ERROR_PARSE, "\"users\""},
+      {R"({"users": [{"name": "x", "transceivers": []}]})", COMOCAP_ERROR_PARSE, "users[0]"},
+      {R"({"users": [{"id": -4, "transceivers": []}]})", COMOCAP_ERROR_PARSE, "users[0]"},
+      {R"({"users": [{"id": 1}]})", COMOCAP_ERROR_PARSE, "transceivers"},
+      {R"({"users": [{"id": 1, "transceivers": [{"id": 5}, {"id": 5}]}]})", COMOCAP_ERROR_DUPLICATE_ID, "5"},
+      {R"({"users": [], "environment": [{"id": 9, "position": [0, 1]}]})", COMOCAP_ERROR_PARSE, "environment[0]"},
+      {R"({"users": [], "environment": [{"id": 9, "position": [0, 1, "z"]}]})", COMOCAP_ERROR_PARSE, "position"},
+      {R"({"users": [], "environment": [{"id": 9, "position": [0, 1, 2], "sigma": -1}]})", COMOCAP_ERROR_SIGMA_INVALID, "9"},
+  };
+  for (const Case& c : cases) {
+    Rig rig;
+    ASSERT_TRUE(rig.add_user({7, "kept"}));
+    const Status s = parse_rig_json(c.text, "bad.json", &rig);
+    EXPECT_EQ(s.code(), c.code) << c.text;
+    EXPECT_NE(s.message().find(c.mentions), std::string::npos) << s.message();
+    EXPECT_EQ(rig.users().size(), 1u) << "a failed parse must leave the rig as it was";
+  }
+}
+
+TEST(Rig, MissingFileIsFileIo) {
+  Rig rig;
+  const Status s = load_rig_json("/nonexistent/rig.json", &rig);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_FILE_IO);
+  EXPECT_NE(s.message().find("/nonexistent/rig.json"), std::string::npos);
+}
+
+TEST(Rig, ReservedAndNonFiniteValuesAreRefused) {
+  Rig rig;
+  EXPECT_EQ(rig.add_user({kEnvironmentUser, "env"}).code(), COMOCAP_ERROR_INVALID_ARGUMENT);
+  TransceiverDesc t;
+  t.id = 3;
+  t.position = Vec3(std::nan(""), 0, 0);
+  EXPECT_EQ(rig.add_transceiver(t).code(), COMOCAP_ERROR_NOT_FINITE);
+  EXPECT_EQ(rig.transceivers().size(), 0u);
+}
+
+}  // namespace
+}  // namespace comocap

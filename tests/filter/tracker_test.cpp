@@ -1,0 +1,465 @@
+// The cooperative EKF: agreement with a dense textbook EKF, consistency (NEES), observability
+// flags, initialisation, ordering and every kind of bad input.
+#include "filter/tracker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "filter/motion_model.hpp"
+#include "filter/synthetic.hpp"
+
+namespace comocap::filter {
+namespace {
+
+using testing::all_ranges;
+using testing::initial_truth;
+using testing::make_scene;
+using testing::Scene;
+using testing::step_truth;
+using testing::Truth;
+
+// ---- a plain dense EKF, written from the paper and a textbook, as the reference ----------------
+
+struct DenseEkf {
+  Method method;
+  int users;
+  double q;
+  std::vector<int> body_user;
+  std::map<uint32_t, int> body_of;
+  std::map<uint32_t, Vec3> env;
+  Eigen::VectorXd x;
+  Eigen::MatrixXd P;
+  uint64_t steps = 0;
+
+  DenseEkf(const Scene& s, Method m, double q_in) : method(m), q(q_in) {
+    users = static_cast<int>(s.rig.users().size());
+    body_user = s.body_user;
+    for (size_t i = 0; i < s.body_ids.size(); ++i) body_of[s.body_ids[i]] = static_cast<int>(i);
+    for (size_t e = 0; e < s.env_ids.size(); ++e) env[s.env_ids[e]] = s.env_pos[e];
+    const int n = static_cast<int>(s.body_ids.size());
+    x = Eigen::VectorXd::Zero(6 * n);
+    P = Eigen::MatrixXd::Zero(6 * n, 6 * n);
+  }
+
+  void predict(double dt) {  // eqs 4-5 with the full aggregate A and Q
+    const Eigen::Index n = x.size() / 6;
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(x.size(), x.size()), Q = A;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      A.block<6, 6>(6 * i, 6 * i) = transceiver_transition(dt);
+      Q.block<6, 6>(6 * i, 6 * i) = transceiver_process_noise(q, dt);
+    }
+    x = A * x;
+    P = A * P * A.transpose() + Q;
+  }
+
+  bool involves(const RangeMeasurement& m, int user) const {
+    auto a = body_of.find(m.from), b = body_of.find(m.to);
+    return (a != body_of.end() && body_user[a->second] == user) ||
+           (b != body_of.end() && body_user[b->second] == user);
+  }
+
+  void drop_reference_blocks(int target) {
+    if (users <= 2) return;
+    for (size_t i = 0; i < body_user.size(); ++i) {
+      for (size_t j = 0; j < body_user.size(); ++j) {
+        const int u = body_user[i], v = body_user[j];
+        if (u != v && u != target && v != target) P.block<6, 6>(6 * i, 6 * j).setZero();
+      }
+    }
+  }
+
+  void update(const RangeMeasurement& m, int target) {
+    auto pos = [&](uint32_t id) -> Vec3 {
+      auto it = body_of.find(id);
+      return it != body_of.end() ? Vec3(x.segment<3>(6 * it->second)) : env.at(id);
+    };
+    const Vec3 d = pos(m.from) - pos(m.to);
+    const double r = d.norm();
+    Eigen::RowVectorXd H = Eigen::RowVectorXd::Zero(x.size());  // eq 15, one row
+    if (body_of.count(m.from)) H.segment<3>(6 * body_of[m.from]) = d.transpose() / r;
+    if (body_of.count(m.to)) H.segment<3>(6 * body_of[m.to]) = -d.transpose() / r;
+    const double R = m.sigma * m.sigma;
+    const double S = (H * P * H.transpose())(0, 0) + R;
+    const Eigen::VectorXd K = P * H.transpose() / S;
+    x += K * (m.range - r);  // eq 16
+    const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(x.size(), x.size()) - K * H;
+    P = IKH * P * IKH.transpose() + K * R * K.transpose();  // Joseph form
+    if (target >= 0) drop_reference_blocks(target);
+  }
+
+  // One step of simultaneous measurements, in the tracker's documented order.
+  void step(const std::vector<RangeMeasurement>& ms) {
+    ++steps;
+    if (method == Method::Joint) {
+      for (const auto& m : ms) update(m, -1);
+      return;
+    }
+    std::vector<bool> done(ms.size(), false);
+    for (int k = 0; k < users; ++k) {
+      const int target = static_cast<int>((steps + static_cast<uint64_t>(k)) % static_cast<uint64_t>(users));
+      drop_reference_blocks(target);
+      for (size_t i = 0; i < ms.size(); ++i) {
+        if (done[i] || !involves(ms[i], target)) continue;
+        done[i] = true;
+        update(ms[i], target);
+      }
+    }
+  }
+};
+
+TrackerConfig config_for(Method m, double q) {
+  TrackerConfig c;
+  c.method = m;
+  c.process_noise_q = q;
+  c.gate_chi2 = 0.0;
+  return c;
+}
+
+void start_from(Tracker& t, DenseEkf* dense, const Scene& s, const Truth& truth, double ps, double vs) {
+  for (size_t i = 0; i < s.body_ids.size(); ++i) {
+    ASSERT_TRUE(t.set_initial_state(s.body_ids[i], truth.p[i], truth.v[i], ps, vs));
+    if (dense) {
+      dense->x.segment<3>(6 * static_cast<Eigen::Index>(i)) = truth.p[i];
+      dense->x.segment<3>(6 * static_cast<Eigen::Index>(i) + 3) = truth.v[i];
+      dense->P.block<3, 3>(6 * i, 6 * i) = Mat3::Identity() * ps * ps;
+      dense->P.block<3, 3>(6 * i + 3, 6 * i + 3) = Mat3::Identity() * vs * vs;
+    }
+  }
+}
+
+class DenseAgreement : public ::testing::TestWithParam<std::tuple<Method, int>> {};
+
+TEST_P(DenseAgreement, MatchesTextbookEkfTo1e9) {
+  const auto [method, users] = GetParam();
+  const double q = 1.0, dt = 0.01, sigma = 0.002;
+  Scene s = make_scene(users, 3);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> t;
+  ASSERT_TRUE(Tracker::create(s.rig, config_for(method, q), &t));
+  DenseEkf dense(s, method, q);
+  start_from(*t, &dense, s, truth, 0.01, 0.1);
+  std::mt19937_64 rng(5);
+  for (int f = 1; f <= 40; ++f) {
+    step_truth(&truth, q, dt, rng);
+    const auto ms = all_ranges(s, truth, f * dt, sigma, rng);
+    for (const auto& m : ms) ASSERT_TRUE(t->push_range(m));
+    ASSERT_TRUE(t->advance(f * dt));
+    if (f > 1) dense.predict(dt);
+    dense.step(ms);
+  }
+  EXPECT_LT((t->state() - dense.x).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((t->covariance() - dense.P).cwiseAbs().maxCoeff(), 1e-9 * dense.P.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(t->covariance().isApprox(dense.P, 1e-9));
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, DenseAgreement,
+                         ::testing::Values(std::make_tuple(Method::Joint, 2), std::make_tuple(Method::Joint, 3),
+                                           std::make_tuple(Method::Comocap, 2),
+                                           std::make_tuple(Method::Comocap, 3)));
+
+TEST(Tracker, ComocapEqualsJointForTwoUsersUpToOrder) {
+  // With two users there is no reference-reference block: the paper's scheme is the joint EKF,
+  // applied in the target-in-turn order. Same measurements, nearly the same estimate.
+  Scene s = make_scene(2, 4);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> a, b;
+  ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Joint, 1.0), &a));
+  ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Comocap, 1.0), &b));
+  start_from(*a, nullptr, s, truth, 0.01, 0.1);
+  start_from(*b, nullptr, s, truth, 0.01, 0.1);
+  std::mt19937_64 rng(9);
+  for (int f = 1; f <= 50; ++f) {
+    step_truth(&truth, 1.0, 0.01, rng);
+    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) {
+      a->push_range(m);
+      b->push_range(m);
+    }
+    a->advance(f * 0.01);
+    b->advance(f * 0.01);
+  }
+  EXPECT_LT((a->state() - b->state()).cwiseAbs().maxCoeff(), 1e-3);  // relinearisation order only
+}
+
+// ---- consistency ------------------------------------------------------------------------------
+
+// Wilson-Hilferty approximation of the chi-square quantile for k dof at standard-normal z.
+double chi2_quantile(double k, double z) {
+  const double c = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - c + z * std::sqrt(c), 3.0);
+}
+
+class Consistency : public ::testing::TestWithParam<Method> {};
+
+TEST_P(Consistency, AverageNeesInside95PercentBounds) {
+  // Truth moves exactly as the PV model with the filter's q; M independent runs; the NEES of the
+  // full state at the last step, averaged over runs, is chi-square with M * dim dof / M.
+  const Method method = GetParam();
+  const double q = 1.0, dt = 0.01, sigma = 0.002, p0 = 0.01, v0 = 0.05;
+  const int runs = 24, steps = 150;
+  Scene s = make_scene(2, 4);
+  const int dim = static_cast<int>(6 * s.body_ids.size());
+  double nees_sum = 0.0;
+  for (int run = 0; run < runs; ++run) {
+    std::mt19937_64 rng(1000 + run);
+    std::normal_distribution<double> nd;
+    Truth truth = initial_truth(s);
+    Truth start = truth;  // the filter starts at truth + a draw from its initial covariance
+    for (size_t i = 0; i < start.p.size(); ++i) {
+      start.p[i] += p0 * Vec3(nd(rng), nd(rng), nd(rng));
+      start.v[i] += v0 * Vec3(nd(rng), nd(rng), nd(rng));
+    }
+    TrackerConfig c = config_for(method, q);
+    c.gate_chi2 = 16.0;
+    std::unique_ptr<Tracker> t;
+    ASSERT_TRUE(Tracker::create(s.rig, c, &t));
+    start_from(*t, nullptr, s, start, p0, v0);
+    for (int f = 1; f <= steps; ++f) {
+      step_truth(&truth, q, dt, rng);
+      for (const auto& m : all_ranges(s, truth, f * dt, sigma, rng)) t->push_range(m);
+      t->advance(f * dt);
+    }
+    Eigen::VectorXd err(dim);
+    for (size_t i = 0; i < s.body_ids.size(); ++i) {
+      err.segment<3>(6 * static_cast<Eigen::Index>(i)) = t->state().segment<3>(6 * static_cast<Eigen::Index>(i)) - truth.p[i];
+      err.segment<3>(6 * static_cast<Eigen::Index>(i) + 3) = t->state().segment<3>(6 * static_cast<Eigen::Index>(i) + 3) - truth.v[i];
+    }
+    nees_sum += err.dot(t->covariance().ldlt().solve(err));
+  }
+  const double k = static_cast<double>(runs) * dim;
+  const double lo = chi2_quantile(k, -1.959964) / runs, hi = chi2_quantile(k, 1.959964) / runs;
+  const double anees = nees_sum / runs;
+  EXPECT_GT(anees, lo) << method_name(method);
+  EXPECT_LT(anees, hi) << method_name(method);
+  RecordProperty("anees", std::to_string(anees));
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, Consistency,
+                         ::testing::Values(Method::Joint, Method::Comocap, Method::MsComocap,
+                                           Method::EnvOnly));
+
+// ---- observability -----------------------------------------------------------------------------
+
+uint32_t run_and_flags(Method method, int anchors, bool head_fixes, Vec3* axis = nullptr) {
+  Scene s = make_scene(2, 4, anchors);
+  Truth truth = initial_truth(s);
+  TrackerConfig c = config_for(method, 1.0);
+  std::unique_ptr<Tracker> t;
+  EXPECT_TRUE(Tracker::create(s.rig, c, &t));
+  start_from(*t, nullptr, s, truth, 0.01, 0.05);
+  std::mt19937_64 rng(4);
+  for (int f = 1; f <= 100; ++f) {
+    step_truth(&truth, 1.0, 0.01, rng);
+    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) t->push_range(m);
+    if (head_fixes) {
+      for (int u = 0; u < 2; ++u) {
+        PositionFix fix;
+        fix.time = f * 0.01;
+        fix.transceiver = s.body_ids[static_cast<size_t>(4 * u)];
+        fix.position = truth.p[static_cast<size_t>(4 * u)];
+        fix.covariance = Mat3::Identity() * 1e-6;
+        EXPECT_TRUE(t->push_fix(fix));
+      }
+    }
+    t->advance(f * 0.01);
+  }
+  const UserStatus st = t->user_status(1);
+  if (axis) *axis = st.axis;
+  return st.flags;
+}
+
+TEST(Observability, FourAnchorsObservable) {
+  EXPECT_EQ(run_and_flags(Method::Comocap, 4, false), 0u);
+  EXPECT_EQ(run_and_flags(Method::EnvOnly, 4, false), 0u);
+}
+
+TEST(Observability, OneAnchorLeavesRotationUnobservable) {
+  EXPECT_TRUE(run_and_flags(Method::Comocap, 1, false) & COMOCAP_STATUS_ROTATION_UNOBSERVABLE);
+  EXPECT_TRUE(run_and_flags(Method::Joint, 1, false) & COMOCAP_STATUS_ROTATION_UNOBSERVABLE);
+  EXPECT_TRUE(run_and_flags(Method::EnvOnly, 1, false) & COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE);
+}
+
+TEST(Observability, TwoAnchorsRotationAboutTheirLine) {
+  Vec3 axis;
+  const uint32_t flags = run_and_flags(Method::Comocap, 2, false, &axis);
+  EXPECT_TRUE(flags & COMOCAP_STATUS_ROTATION_UNOBSERVABLE);
+  const Vec3 line = (Vec3(3, 2.5, -3) - Vec3(-3, 0.2, -3)).normalized();  // make_scene's first two
+  EXPECT_GT(std::abs(axis.dot(line)), 0.99);
+}
+
+TEST(Observability, HeadsetFixesRestoreTheRoomFrame) {
+  EXPECT_EQ(run_and_flags(Method::Comocap, 1, true) &
+                (COMOCAP_STATUS_ROTATION_UNOBSERVABLE | COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE),
+            0u);
+}
+
+// ---- initialisation and ordering -----------------------------------------------------------------
+
+TEST(Tracker, MultilateratesWithoutAStart) {
+  Scene s = make_scene(2, 4, 4);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> t;
+  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &t));
+  std::mt19937_64 rng(2);
+  for (int f = 1; f <= 30; ++f) {
+    step_truth(&truth, 1.0, 0.01, rng);
+    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) t->push_range(m);
+    t->advance(f * 0.01);
+  }
+  for (size_t i = 0; i < s.body_ids.size(); ++i) {
+    TransceiverEstimate e;
+    ASSERT_TRUE(t->estimate(s.body_ids[i], &e));
+    EXPECT_TRUE(e.initialised);
+    EXPECT_LT((e.position - truth.p[i]).norm(), 0.01);
+  }
+}
+
+TEST(Tracker, OutOfOrderPushesAreAppliedInTimeOrder) {
+  Scene s = make_scene(2, 3);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> a, b;
+  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &a));
+  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &b));
+  start_from(*a, nullptr, s, truth, 0.01, 0.1);
+  start_from(*b, nullptr, s, truth, 0.01, 0.1);
+  std::mt19937_64 rng(8);
+  std::vector<RangeMeasurement> all;
+  for (int f = 1; f <= 12; ++f) {
+    step_truth(&truth, 1.0, 0.01, rng);
+    const auto ms = all_ranges(s, truth, f * 0.01, 0.002, rng);
+    all.insert(all.end(), ms.begin(), ms.end());
+  }
+  for (const auto& m : all) a->push_range(m);
+  std::vector<RangeMeasurement> shuffled = all;
+  std::stable_sort(shuffled.begin(), shuffled.end(),
+                   [](const auto& l, const auto& r) { return l.time > r.time; });  // newest first
+  for (const auto& m : shuffled) b->push_range(m);
+  a->advance(0.12);
+  b->advance(0.12);
+  EXPECT_EQ(a->state(), b->state());
+  EXPECT_EQ(a->covariance(), b->covariance());
+}
+
+// ---- bad input --------------------------------------------------------------------------------
+
+TEST(TrackerBadInput, EachKindIsRefusedAndChangesNothing) {
+  Scene s = make_scene(2, 3);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> clean, dirty;
+  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &clean));
+  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &dirty));
+  start_from(*clean, nullptr, s, truth, 0.01, 0.1);
+  start_from(*dirty, nullptr, s, truth, 0.01, 0.1);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const uint32_t body = s.body_ids[0], other = s.body_ids[1], anchor = s.env_ids[0];
+  std::mt19937_64 rng(1);
+  for (int f = 1; f <= 5; ++f) {
+    const double time = f * 0.01;
+    struct Case {
+      RangeMeasurement m;
+      comocap_result code;
+    };
+    const Case cases[] = {
+        {{time, body, anchor, nan, 0.002, 0}, COMOCAP_ERROR_NOT_FINITE},
+        {{time, body, anchor, inf, 0.002, 0}, COMOCAP_ERROR_NOT_FINITE},
+        {{nan, body, anchor, 1.0, 0.002, 0}, COMOCAP_ERROR_NOT_FINITE},
+        {{time, body, anchor, 1.0, nan, 0}, COMOCAP_ERROR_NOT_FINITE},
+        {{time, body, anchor, -0.1, 0.002, 0}, COMOCAP_ERROR_RANGE_INVALID},
+        {{time, body, anchor, 1e6, 0.002, 0}, COMOCAP_ERROR_RANGE_INVALID},
+        {{time, body, anchor, 1.0, 0.0, 0}, COMOCAP_ERROR_SIGMA_INVALID},
+        {{time, body, anchor, 1.0, -0.002, 0}, COMOCAP_ERROR_SIGMA_INVALID},
+        {{time, body, anchor, 1.0, 1e3, 0}, COMOCAP_ERROR_SIGMA_INVALID},
+        {{time, 77777, anchor, 1.0, 0.002, 0}, COMOCAP_ERROR_UNKNOWN_ID},
+        {{time, body, 88888, 1.0, 0.002, 0}, COMOCAP_ERROR_UNKNOWN_ID},
+        {{time, body, body, 0.0, 0.002, 0}, COMOCAP_ERROR_SELF_PAIR},
+        {{time, anchor, s.env_ids[1], 3.0, 0.002, 0}, COMOCAP_ERROR_ENVIRONMENT_PAIR},
+        {{time - 1.0, body, other, 0.3, 0.002, 0}, COMOCAP_ERROR_TIME_BACKWARDS},
+    };
+    for (const Case& c : cases) {
+      if (f == 1 && c.code == COMOCAP_ERROR_TIME_BACKWARDS) continue;  // no clock before the first advance
+      const size_t before = dirty->pending();
+      const Status st = dirty->push_range(c.m);
+      EXPECT_EQ(st.code(), c.code) << st.message();
+      EXPECT_FALSE(st.message().empty());
+      EXPECT_EQ(dirty->pending(), before);
+    }
+    PositionFix bad_fix;
+    bad_fix.time = time;
+    bad_fix.transceiver = body;
+    bad_fix.position = Vec3(nan, 0, 0);
+    EXPECT_EQ(dirty->push_fix(bad_fix).code(), COMOCAP_ERROR_NOT_FINITE);
+    bad_fix.position = Vec3(0, 1, 0);
+    bad_fix.covariance = -Mat3::Identity();
+    EXPECT_EQ(dirty->push_fix(bad_fix).code(), COMOCAP_ERROR_COVARIANCE_INVALID);
+    bad_fix.covariance << 1e-4, 5e-5, 0, 0, 1e-4, 0, 0, 0, 1e-4;  // not symmetric
+    EXPECT_EQ(dirty->push_fix(bad_fix).code(), COMOCAP_ERROR_COVARIANCE_INVALID);
+    bad_fix.covariance = Mat3::Identity() * 1e-6;
+    bad_fix.transceiver = anchor;
+    EXPECT_EQ(dirty->push_fix(bad_fix).code(), COMOCAP_ERROR_NOT_BODY_TRANSCEIVER);
+    bad_fix.transceiver = 4242;
+    EXPECT_EQ(dirty->push_fix(bad_fix).code(), COMOCAP_ERROR_UNKNOWN_ID);
+
+    step_truth(&truth, 1.0, 0.01, rng);
+    for (const auto& m : all_ranges(s, truth, time, 0.002, rng)) {
+      ASSERT_TRUE(clean->push_range(m));
+      ASSERT_TRUE(dirty->push_range(m));
+    }
+    ASSERT_TRUE(clean->advance(time));
+    ASSERT_TRUE(dirty->advance(time));
+  }
+  EXPECT_EQ(dirty->advance(0.0).code(), COMOCAP_ERROR_TIME_BACKWARDS);
+  EXPECT_EQ(dirty->advance(std::numeric_limits<double>::quiet_NaN()).code(), COMOCAP_ERROR_NOT_FINITE);
+  EXPECT_EQ(clean->state(), dirty->state());
+  EXPECT_EQ(clean->covariance(), dirty->covariance());
+}
+
+TEST(TrackerBadInput, RigsThatCannotBeTracked) {
+  Rig rig;
+  ASSERT_TRUE(rig.add_user({1, "a"}));
+  EXPECT_EQ(rig.add_user({1, "again"}).code(), COMOCAP_ERROR_DUPLICATE_ID);
+  TransceiverDesc t;
+  t.id = 5;
+  t.user = 1;
+  ASSERT_TRUE(rig.add_transceiver(t));
+  EXPECT_EQ(rig.add_transceiver(t).code(), COMOCAP_ERROR_DUPLICATE_ID);
+  t.id = 6;
+  t.user = 99;
+  EXPECT_EQ(rig.add_transceiver(t).code(), COMOCAP_ERROR_UNKNOWN_ID);
+  std::unique_ptr<Tracker> tracker;
+  EXPECT_EQ(Tracker::create(rig, TrackerConfig(), &tracker).code(), COMOCAP_ERROR_NO_ENVIRONMENT);
+  EXPECT_EQ(tracker, nullptr);
+  TransceiverDesc e;
+  e.id = 100;
+  ASSERT_TRUE(rig.add_transceiver(e));
+  ASSERT_TRUE(rig.add_user({2, "nobody wears anything"}));
+  EXPECT_EQ(Tracker::create(rig, TrackerConfig(), &tracker).code(), COMOCAP_ERROR_RIG_INVALID);
+}
+
+TEST(TrackerBadInput, ConfigsOutOfDomain) {
+  Scene s = make_scene(1, 2);
+  std::unique_ptr<Tracker> t;
+  TrackerConfig c;
+  c.process_noise_q = -1.0;
+  EXPECT_EQ(Tracker::create(s.rig, c, &t).code(), COMOCAP_ERROR_CONFIG_INVALID);
+  c = TrackerConfig();
+  c.selection_fraction = 0.0;
+  EXPECT_EQ(Tracker::create(s.rig, c, &t).code(), COMOCAP_ERROR_CONFIG_INVALID);
+  c = TrackerConfig();
+  c.default_range_sigma = 0.0;
+  EXPECT_EQ(Tracker::create(s.rig, c, &t).code(), COMOCAP_ERROR_CONFIG_INVALID);
+}
+
+TEST(TrackerBadInput, QueueFullIsReportedNotGrown) {
+  Scene s = make_scene(1, 2);
+  TrackerConfig c;
+  c.max_pending = 3;
+  std::unique_ptr<Tracker> t;
+  ASSERT_TRUE(Tracker::create(s.rig, c, &t));
+  const RangeMeasurement m{0.0, s.body_ids[0], s.env_ids[0], 2.0, 0.002, 0};
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(t->push_range(m));
+  EXPECT_EQ(t->push_range(m).code(), COMOCAP_ERROR_QUEUE_FULL);
+  EXPECT_EQ(t->pending(), 3u);
+}
+
+}  // namespace
+}  // namespace comocap::filter
