@@ -55,8 +55,8 @@ inline Truth initial_truth(const Scene& s) {
   Truth t;
   for (size_t i = 0; i < s.body_ids.size(); ++i) {
     const int u = s.body_user[i];
-    const double k = static_cast<double>(i % 7);
-    t.p.push_back(Vec3(-1.0 + 2.0 * u + 0.15 * std::cos(k), 0.4 + 0.2 * k, 0.3 * std::sin(k) + 0.2 * u));
+    const double k = static_cast<double>(i % 13);
+    t.p.push_back(Vec3(-1.0 + 2.0 * u + 0.15 * std::cos(k), 0.3 + 0.12 * k, 0.3 * std::sin(k) + 0.2 * u));
     t.v.push_back(Vec3(u == 0 ? 0.3 : -0.3, 0.0, 0.05));
   }
   return t;

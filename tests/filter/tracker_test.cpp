@@ -108,9 +108,10 @@ struct DenseEkf {
   }
 };
 
-TrackerConfig config_for(Method m, double q) {
+TrackerConfig config_for(Method m, double q, Structure structure = Structure::Aggregate) {
   TrackerConfig c;
   c.method = m;
+  c.structure = structure;
   c.process_noise_q = q;
   c.gate_chi2 = 0.0;
   return c;
@@ -189,12 +190,12 @@ double chi2_quantile(double k, double z) {
   return k * std::pow(1.0 - c + z * std::sqrt(c), 3.0);
 }
 
-class Consistency : public ::testing::TestWithParam<Method> {};
+class Consistency : public ::testing::TestWithParam<std::tuple<Method, Structure>> {};
 
 TEST_P(Consistency, AverageNeesInside95PercentBounds) {
   // Truth moves exactly as the PV model with the filter's q; M independent runs; the NEES of the
   // full state at the last step, averaged over runs, is chi-square with M * dim dof / M.
-  const Method method = GetParam();
+  const auto [method, structure] = GetParam();
   const double q = 1.0, dt = 0.01, sigma = 0.002, p0 = 0.01, v0 = 0.05;
   const int runs = 24, steps = 150;
   Scene s = make_scene(2, 4);
@@ -209,7 +210,7 @@ TEST_P(Consistency, AverageNeesInside95PercentBounds) {
       start.p[i] += p0 * Vec3(nd(rng), nd(rng), nd(rng));
       start.v[i] += v0 * Vec3(nd(rng), nd(rng), nd(rng));
     }
-    TrackerConfig c = config_for(method, q);
+    TrackerConfig c = config_for(method, q, structure);
     c.gate_chi2 = 16.0;
     std::unique_ptr<Tracker> t;
     ASSERT_TRUE(Tracker::create(s.rig, c, &t));
@@ -234,9 +235,112 @@ TEST_P(Consistency, AverageNeesInside95PercentBounds) {
   RecordProperty("anees", std::to_string(anees));
 }
 
-INSTANTIATE_TEST_SUITE_P(Methods, Consistency,
-                         ::testing::Values(Method::Joint, Method::Comocap, Method::MsComocap,
-                                           Method::EnvOnly));
+INSTANTIATE_TEST_SUITE_P(
+    Methods, Consistency,
+    ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate),
+                      std::make_tuple(Method::Comocap, Structure::Aggregate),
+                      std::make_tuple(Method::MsComocap, Structure::Aggregate),
+                      std::make_tuple(Method::EnvOnly, Structure::Aggregate),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled),
+                      std::make_tuple(Method::EnvOnly, Structure::Decoupled)));
+
+// ---- the decoupled structure ---------------------------------------------------------------------
+
+TEST(Decoupled, OneUserEqualsTheDenseBatchEkf) {
+  // With one user there is no reference: the decoupled step is the textbook batch EKF (every range
+  // of a step linearised at the prediction, S = H P H^T + R, K = P H^T S^-1, Joseph form).
+  const double q = 1.0, dt = 0.01, sigma = 0.002;
+  Scene s = make_scene(1, 5);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> t;
+  ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Comocap, q, Structure::Decoupled), &t));
+  DenseEkf dense(s, Method::Joint, q);
+  start_from(*t, &dense, s, truth, 0.01, 0.1);
+  std::mt19937_64 rng(21);
+  for (int f = 1; f <= 30; ++f) {
+    step_truth(&truth, q, dt, rng);
+    const auto ms = all_ranges(s, truth, f * dt, sigma, rng);
+    for (const auto& m : ms) ASSERT_TRUE(t->push_range(m));
+    ASSERT_TRUE(t->advance(f * dt));
+    if (f > 1) dense.predict(dt);
+    // Batch: stack every row at the prediction.
+    const Eigen::Index n = dense.x.size(), m = static_cast<Eigen::Index>(ms.size());
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, n);
+    Eigen::VectorXd y(m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const auto& r = ms[static_cast<size_t>(i)];
+      const Vec3 pa = dense.body_of.count(r.from) ? Vec3(dense.x.segment<3>(6 * dense.body_of[r.from])) : dense.env.at(r.from);
+      const Vec3 pb = dense.body_of.count(r.to) ? Vec3(dense.x.segment<3>(6 * dense.body_of[r.to])) : dense.env.at(r.to);
+      const Vec3 u = (pa - pb).normalized();
+      if (dense.body_of.count(r.from)) H.block<1, 3>(i, 6 * dense.body_of[r.from]) = u.transpose();
+      if (dense.body_of.count(r.to)) H.block<1, 3>(i, 6 * dense.body_of[r.to]) = -u.transpose();
+      y(i) = r.range - (pa - pb).norm();
+    }
+    const Eigen::MatrixXd R = Eigen::MatrixXd::Identity(m, m) * sigma * sigma;
+    const Eigen::MatrixXd S = H * dense.P * H.transpose() + R;
+    const Eigen::MatrixXd K = S.llt().solve(H * dense.P).transpose();
+    dense.x += K * y;
+    const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(n, n) - K * H;
+    dense.P = IKH * dense.P * IKH.transpose() + K * R * K.transpose();
+  }
+  EXPECT_LT((t->state() - dense.x).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_TRUE(t->covariance().isApprox(dense.P, 1e-8));
+}
+
+TEST(Decoupled, WorkerThreadsGiveIdenticalResults) {
+  Scene s = make_scene(4, 4);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> a, b;
+  TrackerConfig c = config_for(Method::Comocap, 1.0, Structure::Decoupled);
+  ASSERT_TRUE(Tracker::create(s.rig, c, &a));
+  c.threads = 3;
+  ASSERT_TRUE(Tracker::create(s.rig, c, &b));
+  start_from(*a, nullptr, s, truth, 0.01, 0.1);
+  start_from(*b, nullptr, s, truth, 0.01, 0.1);
+  std::mt19937_64 rng(17);
+  for (int f = 1; f <= 40; ++f) {
+    step_truth(&truth, 1.0, 0.01, rng);
+    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) {
+      a->push_range(m);
+      b->push_range(m);
+    }
+    a->advance(f * 0.01);
+    b->advance(f * 0.01);
+  }
+  EXPECT_EQ(a->state(), b->state());
+  EXPECT_EQ(a->covariance(), b->covariance());
+}
+
+TEST(Decoupled, CloseToJointOnTwoUsers) {
+  // Accuracy kept: the decoupled comocap's error stays within 10 % of the joint EKF's here
+  // (docs/filter.md reports the measured figures of the benchmark scenes).
+  Scene s = make_scene(2, 6);
+  double sq[2] = {0, 0};
+  for (int run = 0; run < 6; ++run) {
+    Truth truth = initial_truth(s);
+    std::unique_ptr<Tracker> t[2];
+    ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Joint, 1.0), &t[0]));
+    ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Comocap, 1.0, Structure::Decoupled), &t[1]));
+    for (auto& tr : t) start_from(*tr, nullptr, s, truth, 0.01, 0.1);
+    std::mt19937_64 rng(300 + run);
+    for (int f = 1; f <= 100; ++f) {
+      step_truth(&truth, 1.0, 0.01, rng);
+      for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) {
+        t[0]->push_range(m);
+        t[1]->push_range(m);
+      }
+      for (int k = 0; k < 2; ++k) {
+        t[k]->advance(f * 0.01);
+        if (f <= 50) continue;
+        for (size_t i = 0; i < s.body_ids.size(); ++i) {
+          sq[k] += (t[k]->state().segment<3>(6 * static_cast<Eigen::Index>(i)) - truth.p[i]).squaredNorm();
+        }
+      }
+    }
+  }
+  EXPECT_LT(std::sqrt(sq[1]), 1.10 * std::sqrt(sq[0]));
+}
 
 // ---- observability -----------------------------------------------------------------------------
 

@@ -224,6 +224,20 @@ typedef enum comocap_method {
   COMOCAP_METHOD_MAX_ENUM = 0x7FFFFFFF
 } comocap_method;
 
+/** How comocap, ms-comocap and env-only keep their covariance (joint always keeps all of it). */
+typedef enum comocap_structure {
+  /** Each user has its own EKF (6 x transceivers states, its own covariance); other users enter a
+   *  user's update through their estimate, their covariance folded into the range noise. All
+   *  ranges of one step are linearised at the prediction and applied together in a square-root
+   *  information update. Work per range does not grow with the number of users. The default. */
+  COMOCAP_STRUCTURE_DECOUPLED = 0,
+  /** The paper's aggregate: target-reference cross-covariances kept, reference-reference ones
+   *  dropped, one scalar (rank-one) update per range in arrival order. Work per range grows with
+   *  the number of users. */
+  COMOCAP_STRUCTURE_AGGREGATE = 1,
+  COMOCAP_STRUCTURE_MAX_ENUM = 0x7FFFFFFF
+} comocap_structure;
+
 typedef struct comocap_tracker_config {
   comocap_structure_type type; /**< COMOCAP_TYPE_TRACKER_CONFIG */
   const void* next;
@@ -238,13 +252,17 @@ typedef struct comocap_tracker_config {
   uint32_t max_pending;        /**< capacity of the pending-measurement queue */
   double initial_position_sigma; /**< auto-initialisation: std. dev. given to a multilaterated position (m) */
   double initial_velocity_sigma; /**< std. dev. of the initial velocity (m/s) */
+  comocap_structure structure;   /**< covariance structure of comocap, ms-comocap and env-only */
+  uint32_t threads;              /**< worker threads for per-user updates (decoupled); 0 or 1 = none.
+                                      Results do not depend on the count. */
 } comocap_tracker_config;
 
 /** Defaults: comocap, q = 10, sigma 2 mm, gate 16 (4 sigma), fraction 2/3, max range 100 m,
- *  tolerance 0.05 s, group window 0 (exact), 65536 pending, init sigma 0.05 m / 0.5 m/s. */
+ *  tolerance 0.05 s, group window 0 (exact), 65536 pending, init sigma 0.05 m / 0.5 m/s,
+ *  decoupled structure, no worker threads. */
 #define COMOCAP_TRACKER_CONFIG_INIT                                                       \
   {COMOCAP_TYPE_TRACKER_CONFIG, NULL, COMOCAP_METHOD_COMOCAP, 10.0, 0.002, 16.0, 2.0 / 3.0, \
-   100.0, 0.05, 0.0, 65536u, 0.05, 0.5}
+   100.0, 0.05, 0.0, 65536u, 0.05, 0.5, COMOCAP_STRUCTURE_DECOUPLED, 0u}
 
 /** The method's name ("comocap", "ms-comocap", "env-only", "joint"), static. Any thread. */
 COMOCAP_API const char* comocap_method_name(comocap_method method);

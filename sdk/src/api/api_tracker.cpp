@@ -82,6 +82,8 @@ filter::TrackerConfig config_from(const comocap_tracker_config& c) {
   f.max_pending = c.max_pending;
   f.initial_position_sigma = c.initial_position_sigma;
   f.initial_velocity_sigma = c.initial_velocity_sigma;
+  f.structure = static_cast<filter::Structure>(c.structure);
+  f.threads = c.threads;
   return f;
 }
 

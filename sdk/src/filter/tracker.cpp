@@ -8,6 +8,7 @@
 
 #include "filter/motion_model.hpp"
 #include "filter/range_model.hpp"
+#include "filter/worker_pool.hpp"
 
 namespace comocap::filter {
 
@@ -70,6 +71,8 @@ Status TrackerConfig::validate() const {
   if (max_pending < 1) return bad("max_pending must be >= 1");
   if (!(initial_position_sigma > 0.0 && initial_position_sigma < 100.0)) return bad("initial_position_sigma must lie in (0, 100) m");
   if (!(initial_velocity_sigma > 0.0 && initial_velocity_sigma < 100.0)) return bad("initial_velocity_sigma must lie in (0, 100) m/s");
+  if (structure != Structure::Decoupled && structure != Structure::Aggregate) return bad("unknown structure");
+  if (threads > 64) return bad("threads must be at most 64");
   return Status::ok();
 }
 
@@ -110,8 +113,34 @@ Status Tracker::init_storage() {
   }
   const Eigen::Index n = static_cast<Eigen::Index>(6 * body_.size());
   x_ = Eigen::VectorXd::Zero(n);
-  P_ = Eigen::MatrixXd::Zero(n, n);
-  h_ = Eigen::VectorXd::Zero(n);
+  if (decoupled()) {
+    blocks_.resize(users.size());
+    for (size_t u = 0; u < users.size(); ++u) {
+      UserBlock& b = blocks_[u];
+      b.offset = 6 * user_first_[u];
+      b.size = 6 * user_count_[u];
+      b.P = Eigen::MatrixXd::Zero(b.size, b.size);
+      b.info = b.L = b.M = b.W = b.P;
+      b.g = b.tmp = Eigen::VectorXd::Zero(b.size);
+      b.coords.reserve(static_cast<size_t>(b.size));
+      b.refs.resize(users.size());
+      for (size_t v = 0; v < users.size(); ++v) {
+        if (v == u) continue;
+        ReferenceTerms& r = b.refs[v];
+        const Eigen::Index m = 3 * user_count_[v];
+        r.cross = Eigen::MatrixXd::Zero(b.size, m);
+        r.G = r.cross;
+        r.ee = r.Le = r.Me = r.Xe = Eigen::MatrixXd::Zero(m, m);
+        r.ge = r.tmp = Eigen::VectorXd::Zero(m);
+        r.coords.reserve(static_cast<size_t>(m));
+      }
+    }
+    candidates_.reserve(2 * static_cast<size_t>(config_.max_pending));
+    if (config_.threads > 1) pool_ = std::make_unique<WorkerPool>(config_.threads - 1);
+  } else {
+    P_ = Eigen::MatrixXd::Zero(n, n);
+    h_ = Eigen::VectorXd::Zero(n);
+  }
   initialised_.assign(body_.size(), 0);
   ranges_.reserve(config_.max_pending);
   fixes_.reserve(config_.max_pending);
@@ -244,6 +273,16 @@ void Tracker::init_body(int body, const Vec3& p, const Vec3& v, double p_sigma, 
   const Eigen::Index o = 6 * body;
   x_.segment<3>(o) = p;
   x_.segment<3>(o + 3) = v;
+  initialised_[static_cast<size_t>(body)] = 1;
+  if (decoupled()) {
+    UserBlock& b = blocks_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)];
+    const Eigen::Index l = o - b.offset;
+    b.P.middleRows(l, 6).setZero();
+    b.P.middleCols(l, 6).setZero();
+    b.P.block<3, 3>(l, l).diagonal().setConstant(p_sigma * p_sigma);
+    b.P.block<3, 3>(l + 3, l + 3).diagonal().setConstant(v_sigma * v_sigma);
+    return;
+  }
   P_.middleRows(o, 6).setZero();
   P_.middleCols(o, 6).setZero();
   P_.block<3, 3>(o, o).diagonal().setConstant(p_sigma * p_sigma);
@@ -305,10 +344,47 @@ Status Tracker::advance(double t) {
 
 void Tracker::predict_to(double t) {
   const double dt = t - time_;
-  if (dt > 0.0) {
+  if (!(dt > 0.0)) return;
+  if (decoupled()) {
+    for (size_t u = 0; u < blocks_.size(); ++u) {
+      UserBlock& b = blocks_[u];
+      predict_in_place(x_.segment(b.offset, b.size), b.P, dt, config_.process_noise_q,
+                       initialised_.data() + user_first_[u]);
+    }
+  } else {
     predict_in_place(x_, P_, dt, config_.process_noise_q, initialised_.data());
-    time_ = t;
   }
+  time_ = t;
+}
+
+Eigen::Index Tracker::local_offset(int body) const {
+  return decoupled() ? 6 * (body - user_first_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)])
+                     : 6 * body;
+}
+
+Mat3 Tracker::position_covariance(int body) const {
+  if (decoupled()) {
+    const UserBlock& b = blocks_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)];
+    const Eigen::Index l = local_offset(body);
+    return b.P.block<3, 3>(l, l);
+  }
+  return P_.block<3, 3>(6 * body, 6 * body);
+}
+
+Mat3 Tracker::position_cross_covariance(int a, int b) const {
+  if (decoupled()) {
+    const int ua = body_[static_cast<size_t>(a)].user, ub = body_[static_cast<size_t>(b)].user;
+    if (ua != ub) return Mat3::Zero();  // users' filters are independent in this structure
+    return blocks_[static_cast<size_t>(ua)].P.block<3, 3>(local_offset(a), local_offset(b));
+  }
+  return P_.block<3, 3>(6 * a, 6 * b);
+}
+
+Eigen::MatrixXd Tracker::covariance() const {
+  if (!decoupled()) return P_;
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(x_.size(), x_.size());
+  for (const UserBlock& b : blocks_) P.block(b.offset, b.offset, b.size, b.size) = b.P;
+  return P;
 }
 
 Vec3 Tracker::node_position(int node) const {
@@ -348,6 +424,10 @@ void Tracker::process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t 
     if (!initialised_[b]) try_initialise(static_cast<int>(b), t);
   }
 
+  if (decoupled()) {
+    process_step_decoupled(r_begin, r_end, f_begin, f_end, t);
+    return;
+  }
   const size_t count = r_end - r_begin;
   std::fill(done_.begin(), done_.begin() + static_cast<std::ptrdiff_t>(count), 0);
   const int users = static_cast<int>(user_first_.size());
@@ -624,7 +704,7 @@ bool Tracker::estimate(uint32_t id, TransceiverEstimate* out) const {
   out->initialised = initialised_[static_cast<size_t>(b)] != 0;
   out->position = x_.segment<3>(6 * b);
   out->velocity = x_.segment<3>(6 * b + 3);
-  out->covariance = P_.block<3, 3>(6 * b, 6 * b);
+  out->covariance = position_covariance(b);
   return true;
 }
 
@@ -635,7 +715,7 @@ bool Tracker::relative(uint32_t a, uint32_t b, Vec3* offset, Mat3* covariance) c
   Mat3 c = ea.covariance + eb.covariance;
   const int ba = body_index(a), bb = body_index(b);
   if (ba >= 0 && bb >= 0) {
-    const Mat3 cross = P_.block<3, 3>(6 * ba, 6 * bb);
+    const Mat3 cross = position_cross_covariance(ba, bb);
     c -= cross + cross.transpose();
   }
   *covariance = 0.5 * (c + c.transpose());

@@ -10,8 +10,15 @@
 //               user filters");
 //   ms-comocap- comocap with measurement selection (section 3.3);
 //   env-only  - environment ranges and position fixes only.
-// Updates are scalar (one range at a time), in the symmetric rank-one form of the Joseph update
-// (see docs/filter.md); position fixes are whitened into three scalar rows.
+// Aggregate structure (and joint): updates are scalar (one range at a time), in the symmetric
+// rank-one form of the Joseph update; position fixes are whitened into three scalar rows.
+// Decoupled structure: one EKF per user; the ranges of a step are linearised at the prediction,
+// their information summed per user (O(1) per range), then applied in one square-root update
+// per user: P+ = L (I + L^T Lambda L)^-1 L^T with P- = L L^T (docs/filter.md).
+//
+// Within a step (measurements sharing one time, or one group window), comocap and ms-comocap take
+// the users as target in turn, starting with user (step number mod users) and going up; in the
+// aggregate structure a target's ranges are those with an end on it not used earlier in the step.
 #pragma once
 
 #include <Eigen/Core>
@@ -27,6 +34,9 @@
 namespace comocap::filter {
 
 enum class Method { Comocap = 0, MsComocap = 1, EnvOnly = 2, Joint = 3 };
+// Covariance structure of comocap, ms-comocap and env-only (joint keeps everything): see
+// comocap_structure in comocap.h and docs/filter.md.
+enum class Structure { Decoupled = 0, Aggregate = 1 };
 const char* method_name(Method m);
 bool method_from_name(const std::string& name, Method* out);
 
@@ -42,6 +52,8 @@ struct TrackerConfig {
   uint32_t max_pending = 65536;
   double initial_position_sigma = 0.05;
   double initial_velocity_sigma = 0.5;
+  Structure structure = Structure::Decoupled;
+  uint32_t threads = 0;
   Status validate() const;
 };
 
@@ -85,8 +97,12 @@ class Tracker {
   UserStatus user_status(uint32_t user_id) const;
 
   // For tests and benchmarks: the aggregate state and covariance, body transceivers in rig order.
+  // In the decoupled structure the covariance is assembled from the users' blocks (allocates).
   const Eigen::VectorXd& state() const { return x_; }
-  const Eigen::MatrixXd& covariance() const { return P_; }
+  Eigen::MatrixXd covariance() const;
+  bool decoupled() const {
+    return config_.method != Method::Joint && config_.structure == Structure::Decoupled;
+  }
   int body_index(uint32_t id) const;  // index among body transceivers, or -1
   size_t body_count() const { return body_.size(); }
   size_t pending() const { return ranges_.size() + fixes_.size(); }
@@ -113,7 +129,48 @@ class Tracker {
     int body;
   };
 
+  // What one user's ranges to another user (a reference) say about that reference's position
+  // error, kept to be marginalised out at the end of the step (a consider / Schmidt treatment).
+  struct ReferenceTerms {
+    Eigen::MatrixXd cross;  // Lambda_{T,e}: user states x reference positions
+    Eigen::MatrixXd ee;     // Lambda_{e,e}
+    Eigen::VectorXd ge;
+    Eigen::MatrixXd Le, Me, Xe, G;  // workspaces
+    Eigen::VectorXd tmp;
+    std::vector<Eigen::Index> coords;  // reference position coordinates in use
+    bool touched = false;
+  };
+  // One user's filter in the decoupled structure, with its workspaces (allocated at creation).
+  struct UserBlock {
+    std::vector<ReferenceTerms> refs;  // by user index (own index unused)
+    Eigen::Index offset = 0, size = 0;  // into x_
+    Eigen::MatrixXd P, info, L, M, W;
+    Eigen::VectorXd g, tmp;
+    std::vector<Eigen::Index> coords;   // local coordinates of initialised transceivers
+    bool touched = false;
+    bool update_failed = false;
+  };
+  // One candidate side of a range for a user in the decoupled step.
+  struct Candidate {
+    int user;
+    double score;
+    uint32_t index;  // into ranges_
+    int side;        // 0: the 'from' end is the user's, 1: the 'to' end
+  };
+
   Tracker(const Rig& rig, const TrackerConfig& config);
+  void process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t);
+  // Linearises one side of a range at the prediction; false when it cannot be used.
+  bool linearise_side(const QueuedRange& q, int side, double t_step, Eigen::Matrix<double, 12, 1>* h,
+                      int* body_self, int* body_other_same_user, double* innovation,
+                      double* variance, double* prior_variance) const;
+  void accumulate_side(const QueuedRange& q, int side, double t_step);
+  void accumulate_fix(const QueuedFix& q);
+  void batch_update(UserBlock& b);
+  void marginalise_references(UserBlock& b);
+  Mat3 position_covariance(int body) const;
+  Mat3 position_cross_covariance(int a, int b) const;
+  Eigen::Index local_offset(int body) const;
   Status init_storage();
   void predict_to(double t);
   void process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t);
@@ -144,6 +201,9 @@ class Tracker {
   std::vector<QueuedFix> fixes_;
   std::vector<unsigned char> done_;         // scratch per range in a step
   std::vector<std::pair<double, uint32_t>> scores_;  // scratch for selection
+  std::vector<Candidate> candidates_;                // scratch for decoupled selection
+  std::vector<UserBlock> blocks_;                    // decoupled structure only
+  std::unique_ptr<class WorkerPool> pool_;
   // Initialisation: the latest range from each uninitialised body to each node.
   Eigen::MatrixXd init_range_, init_time_;  // [body x node]
   uint64_t seq_ = 0;

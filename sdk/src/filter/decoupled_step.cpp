@@ -1,0 +1,403 @@
+// The decoupled structure: one EKF per user, batched square-root information updates.
+//
+// Per step (the measurements of one time, or of one group window starting at t):
+//  1. each range side is linearised at the prediction, at its own time t_i = t + d:
+//     h = |(p_a + d v_a) - (p_o + d v_o)|, so H has u on p_a and d u on v_a (and -u, -d u on the
+//     other end when it is the same user's). The other end's uncertainty, when it belongs to
+//     another user (a reference) or to the room, and the process noise over d, go into the
+//     noise: R = sigma^2 + u^T P_o u + q |d|^3 / 3 (per end moving).
+//  2. gated on its prior NIS, and for ms-comocap ranked by H P H^T / R per user (paper 3.3);
+//  3. summed into the user's information: Lambda += H^T H / R, g += H^T y / R (O(1) per range);
+//  4. each touched user is updated once: with P- = L L^T,
+//        P+ = L (I + L^T Lambda L)^-1 L^T = W W^T,  W = L Lm^-T,  Lm Lm^T = I + L^T Lambda L,
+//        x+ = x- + P+ g,
+//     which is the batch EKF update (all ranges at the prediction) in square-root form: P+ is
+//     a product W W^T, symmetric and positive semi-definite by construction, and no matrix is
+//     inverted. Users are independent here, so step 4 may run on worker threads with the same
+//     result.
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+
+#include "filter/range_model.hpp"
+#include "filter/tracker.hpp"
+#include "filter/worker_pool.hpp"
+
+namespace comocap::filter {
+
+namespace {
+constexpr unsigned char kUsed = 1, kGated = 2, kDeselected = 4, kDeferred = 8;
+}
+
+bool Tracker::linearise_side(const QueuedRange& q, int side, double t_step,
+                             Eigen::Matrix<double, 12, 1>* h, int* body_self, int* body_same,
+                             double* innovation, double* variance, double* prior_variance) const {
+  const int self_node = side == 0 ? q.a : q.b, other_node = side == 0 ? q.b : q.a;
+  const Node& ns = node_[static_cast<size_t>(self_node)];
+  const Node& no = node_[static_cast<size_t>(other_node)];
+  *body_self = ns.body;
+  *body_same = -1;
+  if (ns.body < 0) return false;
+  const double d = q.m.time - t_step;
+  const double q_drift = config_.process_noise_q * std::abs(d * d * d) / 3.0;
+  const Eigen::Index os = 6 * ns.body;
+  const Vec3 ps = x_.segment<3>(os) + d * x_.segment<3>(os + 3);
+  Vec3 po;
+  double extra = 0.0;
+  const int user = body_[static_cast<size_t>(ns.body)].user;
+  if (no.body < 0) {
+    po = no.env_position;
+    extra = no.env_variance;
+  } else {
+    const Eigen::Index oo = 6 * no.body;
+    po = x_.segment<3>(oo) + d * x_.segment<3>(oo + 3);
+    extra = q_drift;
+    if (body_[static_cast<size_t>(no.body)].user == user) *body_same = no.body;
+  }
+  const RangePrediction pr = predict_range(ps, po);
+  if (!pr.valid) return false;
+  h->setZero();
+  h->segment<3>(0) = pr.unit;
+  h->segment<3>(3) = d * pr.unit;
+  const UserBlock& b = blocks_[static_cast<size_t>(user)];
+  const Eigen::Index la = os - b.offset;
+  double hph = h->head<6>().dot(b.P.block<6, 6>(la, la) * h->head<6>());
+  if (*body_same >= 0) {
+    h->segment<3>(6) = -pr.unit;
+    h->segment<3>(9) = -d * pr.unit;
+    const Eigen::Index lb = 6 * no.body - b.offset;
+    hph += h->tail<6>().dot(b.P.block<6, 6>(lb, lb) * h->tail<6>()) +
+           2.0 * h->head<6>().dot(b.P.block<6, 6>(la, lb) * h->tail<6>());
+  } else if (no.body >= 0) {
+    // A reference user's transceiver: its position uncertainty adds to the predicted variance
+    // (the update itself treats that error as a consider state, see accumulate_side).
+    hph += pr.unit.dot(position_covariance(no.body) * pr.unit);
+  }
+  *innovation = q.m.range - pr.range;
+  *variance = q.m.sigma * q.m.sigma + extra + q_drift;
+  *prior_variance = hph;
+  return true;
+}
+
+void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
+  Eigen::Matrix<double, 12, 1> h;
+  int self = -1, same = -1;
+  double y = 0.0, r = 0.0, hph = 0.0;
+  unsigned char& flag = done_[static_cast<size_t>(&q - ranges_.data())];
+  if (!linearise_side(q, side, t_step, &h, &self, &same, &y, &r, &hph)) {
+    flag |= kGated;
+    return;
+  }
+  const int user = body_[static_cast<size_t>(self)].user;
+  const double nis = y * y / (hph + r);
+  const bool gated = config_.gate_chi2 > 0.0 && nis > config_.gate_chi2;
+  monitor_.add_innovation(q.m.time, user, nis, gated);
+  if (gated) {
+    flag |= kGated;
+    return;
+  }
+  flag |= kUsed;
+  diag_.nis_sum += nis;
+  UserBlock& b = blocks_[static_cast<size_t>(user)];
+  b.touched = true;
+  const Eigen::Index la = 6 * self - b.offset;
+  const Node& far_end = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
+  const bool inter = far_end.body >= 0 && same < 0;
+  // An inter-user range updates both users' filters, which then share its noise without knowing
+  // it; each side takes half its information (twice its variance), the split that covariance
+  // intersection gives for two equal halves, so that the pair never counts it twice.
+  const double w = inter ? 0.5 / r : 1.0 / r;
+  b.info.block<6, 6>(la, la).noalias() += (w * h.head<6>()) * h.head<6>().transpose();
+  b.g.segment<6>(la) += (w * y) * h.head<6>();
+  const Node& other = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
+  if (other.body >= 0 && same < 0) {
+    // Inter-user: the reference's position error e_b enters as -u^T e_b; keep its terms to
+    // marginalise over the reference user's whole position covariance at the end of the step.
+    const int ref_user = body_[static_cast<size_t>(other.body)].user;
+    ReferenceTerms& rt = b.refs[static_cast<size_t>(ref_user)];
+    const Eigen::Index le = 3 * (other.body - user_first_[static_cast<size_t>(ref_user)]);
+    const Vec3 u = h.head<3>();
+    rt.cross.block<6, 3>(la, le).noalias() -= (w * h.head<6>()) * u.transpose();
+    rt.ee.block<3, 3>(le, le).noalias() += (w * u) * u.transpose();
+    rt.ge.segment<3>(le) -= (w * y) * u;
+    rt.touched = true;
+  }
+  if (same >= 0) {
+    const Eigen::Index lb = 6 * same - b.offset;
+    b.info.block<6, 6>(lb, lb).noalias() += (w * h.tail<6>()) * h.tail<6>().transpose();
+    b.info.block<6, 6>(la, lb).noalias() += (w * h.head<6>()) * h.tail<6>().transpose();
+    b.info.block<6, 6>(lb, la).noalias() += (w * h.tail<6>()) * h.head<6>().transpose();
+    b.g.segment<6>(lb) += (w * y) * h.tail<6>();
+  }
+  const Node& no = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
+  if (no.body < 0) {
+    monitor_.add_anchor_range(q.m.time, self, x_.segment<3>(6 * self), h.head<3>(), r);
+  } else if (same < 0) {
+    monitor_.add_link(q.m.time, user, body_[static_cast<size_t>(no.body)].user);
+  }
+}
+
+void Tracker::accumulate_fix(const QueuedFix& q) {
+  const int body = q.body;
+  if (!initialised_[static_cast<size_t>(body)]) return;
+  const int user = body_[static_cast<size_t>(body)].user;
+  UserBlock& b = blocks_[static_cast<size_t>(user)];
+  const Eigen::Index l = 6 * body - b.offset;
+  const double d = q.f.time - time_;
+  Eigen::Matrix<double, 3, 6> H;
+  H << Mat3::Identity(), d * Mat3::Identity();
+  const Eigen::Matrix<double, 6, 1> xs = x_.segment<6>(6 * body);
+  const Vec3 y = q.f.position - H * xs;
+  const Mat3 R = q.f.covariance + Mat3::Identity() * (config_.process_noise_q * std::abs(d * d * d) / 3.0);
+  const Mat3 S = H * b.P.block<6, 6>(l, l) * H.transpose() + R;
+  Eigen::LLT<Mat3> sllt(S), rllt(R);
+  if (sllt.info() != Eigen::Success || rllt.info() != Eigen::Success) {
+    ++diag_.gated;
+    return;
+  }
+  const double nis3 = y.dot(sllt.solve(y));
+  if (gate_chi2_3_ > 0.0 && nis3 > gate_chi2_3_) {
+    ++diag_.gated;
+    ++diag_.total_gated;
+    monitor_.add_innovation(q.f.time, user, nis3 / 3.0, true);
+    return;
+  }
+  const Mat3 Rinv = rllt.solve(Mat3::Identity());  // the fix's information matrix
+  b.info.block<6, 6>(l, l).noalias() += H.transpose() * Rinv * H;
+  b.g.segment<6>(l).noalias() += H.transpose() * (Rinv * y);
+  b.touched = true;
+  ++diag_.used;
+  ++diag_.total_used;
+  diag_.nis_sum += nis3 / 3.0;
+  monitor_.add_innovation(q.f.time, user, nis3 / 3.0, false);
+  monitor_.add_fix(q.f.time, body, x_.segment<3>(6 * body), Rinv);
+}
+
+void Tracker::marginalise_references(UserBlock& b) {
+  // For each reference user R heard: Lambda_T -= G G^T, g_T -= G Lm^-1 Le^T g_e, with
+  // Le Le^T = P_R (positions), Lm Lm^T = I + Le^T Lambda_ee Le, G = Lambda_Te Le Lm^-T. This is
+  // the Schur complement of the consider states e_R with their prior P_R: the information the
+  // ranges give about this user once the reference's uncertainty (and its correlation across
+  // every range to that user) is accounted for.
+  for (size_t v = 0; v < b.refs.size(); ++v) {
+    ReferenceTerms& rt = b.refs[v];
+    if (!rt.touched) continue;
+    rt.touched = false;
+    const UserBlock& ref = blocks_[v];
+    rt.coords.clear();
+    for (int i = 0; i < user_count_[v]; ++i) {
+      if (!initialised_[static_cast<size_t>(user_first_[v] + i)]) continue;
+      for (int k = 0; k < 3; ++k) rt.coords.push_back(3 * i + k);
+    }
+    const Eigen::Index m = static_cast<Eigen::Index>(rt.coords.size());
+    bool ok = m > 0;
+    if (ok) {
+      auto Le = rt.Le.topLeftCorner(m, m);
+      auto Me = rt.Me.topLeftCorner(m, m);
+      auto Xe = rt.Xe.topLeftCorner(m, m);
+      auto G = rt.G.leftCols(m);
+      auto ge = rt.tmp.head(m);
+      for (Eigen::Index j = 0; j < m; ++j) {
+        const Eigen::Index cj = rt.coords[static_cast<size_t>(j)];
+        const Eigen::Index pj = 6 * (cj / 3) + cj % 3;  // position coordinate in R's block
+        ge(j) = rt.ge(cj);
+        G.col(j) = rt.cross.col(cj);
+        for (Eigen::Index i = 0; i < m; ++i) {
+          const Eigen::Index ci = rt.coords[static_cast<size_t>(i)];
+          Le(i, j) = ref.P(6 * (ci / 3) + ci % 3, pj);
+          Me(i, j) = rt.ee(ci, cj);
+        }
+      }
+      Eigen::Ref<Eigen::MatrixXd> le_ref(Le);
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> ellt(le_ref);
+      ok = ellt.info() == Eigen::Success;
+      if (ok) {
+        Xe.noalias() = Me * Le.triangularView<Eigen::Lower>();
+        Me.noalias() = Le.triangularView<Eigen::Lower>().transpose() * Xe;
+        Me.diagonal().array() += 1.0;
+        Eigen::Ref<Eigen::MatrixXd> me_ref(Me);
+        Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(me_ref);
+        ok = mllt.info() == Eigen::Success;
+      }
+      if (ok) {
+        // G <- Lambda_Te Le Lm^-T; ge <- Lm^-1 Le^T g_e.
+        G = G * Le.triangularView<Eigen::Lower>();
+        Me.triangularView<Eigen::Lower>().transpose().solveInPlace<Eigen::OnTheRight>(G);
+        ge = Le.triangularView<Eigen::Lower>().transpose() * ge;
+        Me.triangularView<Eigen::Lower>().solveInPlace(ge);
+        b.info.noalias() -= G * G.transpose();
+        b.g.noalias() -= G * ge;
+      }
+    }
+    if (!ok) b.update_failed = true;
+    rt.cross.setZero();
+    rt.ee.setZero();
+    rt.ge.setZero();
+  }
+}
+
+void Tracker::batch_update(UserBlock& b) {
+  if (!b.touched) return;
+  b.touched = false;
+  b.coords.clear();
+  const int first = static_cast<int>(b.offset / 6);
+  for (Eigen::Index i = 0; i < b.size / 6; ++i) {
+    if (!initialised_[static_cast<size_t>(first + i)]) continue;
+    for (Eigen::Index k = 0; k < 6; ++k) b.coords.push_back(6 * i + k);
+  }
+  const Eigen::Index k = static_cast<Eigen::Index>(b.coords.size());
+  if (k == 0) return;
+  auto L = b.L.topLeftCorner(k, k);
+  auto M = b.M.topLeftCorner(k, k);
+  auto W = b.W.topLeftCorner(k, k);
+  auto g = b.tmp.head(k);
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
+    g(j) = b.g(cj);
+    for (Eigen::Index i = 0; i < k; ++i) {
+      const Eigen::Index ci = b.coords[static_cast<size_t>(i)];
+      L(i, j) = b.P(ci, cj);
+      M(i, j) = b.info(ci, cj);
+    }
+  }
+  // L L^T = P- (in place, lower triangle).
+  Eigen::Ref<Eigen::MatrixXd> Lref(L);
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> pllt(Lref);
+  if (pllt.info() != Eigen::Success) {
+    b.update_failed = true;
+    return;
+  }
+  // M <- I + L^T Lambda L, factorised in place as Lm Lm^T.
+  W.noalias() = M * L.triangularView<Eigen::Lower>();
+  M.noalias() = L.triangularView<Eigen::Lower>().transpose() * W;
+  M.diagonal().array() += 1.0;
+  Eigen::Ref<Eigen::MatrixXd> Mref(M);
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(Mref);
+  if (mllt.info() != Eigen::Success) {
+    b.update_failed = true;
+    return;
+  }
+  // W <- L Lm^-T, then P+ = W W^T.
+  W = L.triangularView<Eigen::Lower>();
+  M.triangularView<Eigen::Lower>().transpose().solveInPlace<Eigen::OnTheRight>(W);
+  M.noalias() = W * W.transpose();
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
+    for (Eigen::Index i = j; i < k; ++i) {
+      const Eigen::Index ci = b.coords[static_cast<size_t>(i)];
+      b.P(ci, cj) = b.P(cj, ci) = M(i, j);
+    }
+  }
+  // x+ = x- + P+ g (P+ read from its lower triangle so that the product is symmetric-exact).
+  auto dx = W.col(0);  // W is free now; reuse its first column as the increment
+  dx.noalias() = M.selfadjointView<Eigen::Lower>() * g;
+  for (Eigen::Index i = 0; i < k; ++i) x_(b.offset + b.coords[static_cast<size_t>(i)]) += dx(i);
+  b.info.setZero();
+  b.g.setZero();
+}
+
+void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end,
+                                     double t) {
+  const size_t count = r_end - r_begin;
+  std::fill(done_.begin() + static_cast<std::ptrdiff_t>(r_begin),
+            done_.begin() + static_cast<std::ptrdiff_t>(r_end), 0);
+  for (size_t i = f_begin; i < f_end; ++i) accumulate_fix(fixes_[i]);
+
+  const bool select = config_.method == Method::MsComocap;
+  candidates_.clear();
+  for (size_t i = r_begin; i < r_end; ++i) {
+    const QueuedRange& q = ranges_[i];
+    const Node& na = node_[static_cast<size_t>(q.a)];
+    const Node& nb = node_[static_cast<size_t>(q.b)];
+    unsigned char& flag = done_[i];
+    if (!node_known(q.a) || !node_known(q.b)) {
+      flag |= kDeferred;
+      continue;
+    }
+    const bool env_link = na.body < 0 || nb.body < 0;
+    if (config_.method == Method::EnvOnly && !env_link) {
+      flag |= kDeselected;
+      continue;
+    }
+    const bool same_user = !env_link && body_[static_cast<size_t>(na.body)].user == body_[static_cast<size_t>(nb.body)].user;
+    // Sides: the body end of an environment range; one side of an intra-user range (it updates
+    // both its ends); both sides of an inter-user range (each user's filter uses it).
+    for (int side = 0; side < 2; ++side) {
+      const Node& self = side == 0 ? na : nb;
+      if (self.body < 0) continue;
+      if (same_user && side == 1) continue;
+      if (!select) {
+        accumulate_side(q, side, t);
+        continue;
+      }
+      Eigen::Matrix<double, 12, 1> h;
+      int bs = -1, bo = -1;
+      double y = 0.0, r = 0.0, hph = 0.0;
+      const double score = linearise_side(q, side, t, &h, &bs, &bo, &y, &r, &hph) ? hph / r : -1.0;
+      candidates_.push_back({body_[static_cast<size_t>(self.body)].user, score, static_cast<uint32_t>(i), side});
+    }
+  }
+  if (select && !candidates_.empty()) {
+    // Per user, the top fraction by H P H^T / R (paper 3.3, the diagonal of S ./ R).
+    std::sort(candidates_.begin(), candidates_.end(), [](const Candidate& l, const Candidate& r) {
+      if (l.user != r.user) return l.user < r.user;
+      if (l.score != r.score) return l.score > r.score;
+      if (l.index != r.index) return l.index < r.index;
+      return l.side < r.side;
+    });
+    size_t begin = 0;
+    while (begin < candidates_.size()) {
+      size_t end = begin;
+      while (end < candidates_.size() && candidates_[end].user == candidates_[begin].user) ++end;
+      const size_t n = end - begin;
+      size_t keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(n)));
+      keep = std::min(std::max<size_t>(keep, 1), n);
+      for (size_t j = begin; j < end; ++j) {
+        const Candidate& c = candidates_[j];
+        if (j < begin + keep) {
+          accumulate_side(ranges_[c.index], c.side, t);
+        } else {
+          done_[c.index] |= kDeselected;
+        }
+      }
+      begin = end;
+    }
+  }
+  for (size_t i = r_begin; i < r_end; ++i) {
+    const unsigned char f = done_[i];
+    if (f & kUsed) {
+      ++diag_.used;
+      ++diag_.total_used;
+    } else if (f & kGated) {
+      ++diag_.gated;
+      ++diag_.total_gated;
+    } else if (f & kDeselected) {
+      ++diag_.deselected;
+    } else if (f & kDeferred) {
+      ++diag_.deferred;
+    }
+  }
+  (void)count;
+
+  // Marginalise references first for every user (reads the other users' priors), then update.
+  for (UserBlock& b : blocks_) b.update_failed = false;
+  if (pool_) {
+    pool_->run(blocks_.size(),
+               [](void* self, size_t u) {
+                 auto* tracker = static_cast<Tracker*>(self);
+                 tracker->marginalise_references(tracker->blocks_[u]);
+               },
+               this);
+    pool_->run(blocks_.size(),
+               [](void* self, size_t u) {
+                 auto* tracker = static_cast<Tracker*>(self);
+                 tracker->batch_update(tracker->blocks_[u]);
+               },
+               this);
+  } else {
+    for (UserBlock& b : blocks_) marginalise_references(b);
+    for (UserBlock& b : blocks_) batch_update(b);
+  }
+}
+
+}  // namespace comocap::filter

@@ -1,0 +1,91 @@
+// No heap allocation per measurement once the tracker runs: a counting global operator new
+// watches push + advance after a warm-up, for every method and structure.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+// The replaced operators pair malloc with free; GCC cannot see that across the replacement.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+#include "filter/synthetic.hpp"
+#include "filter/tracker.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;  // NOLINT: paired with the free below
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace comocap::filter {
+namespace {
+
+class NoAllocation : public ::testing::TestWithParam<std::tuple<Method, Structure, uint32_t>> {};
+
+TEST_P(NoAllocation, AfterWarmUp) {
+  const auto [method, structure, threads] = GetParam();
+  testing::Scene s = testing::make_scene(3, 13, 4);
+  testing::Truth truth = testing::initial_truth(s);
+  TrackerConfig c;
+  c.method = method;
+  c.structure = structure;
+  c.threads = threads;
+  c.process_noise_q = 1.0;
+  std::unique_ptr<Tracker> t;
+  ASSERT_TRUE(Tracker::create(s.rig, c, &t));
+  std::mt19937_64 rng(3);
+  // Measurements prepared up front: the test counts the tracker's allocations, not its own.
+  std::vector<std::vector<RangeMeasurement>> frames;
+  for (int f = 1; f <= 60; ++f) {
+    testing::step_truth(&truth, 1.0, 0.01, rng);
+    frames.push_back(testing::all_ranges(s, truth, f * 0.01, 0.002, rng));
+    PositionFix fix;
+    fix.time = f * 0.01;
+    fix.transceiver = s.body_ids[0];
+    fix.position = truth.p[0];
+    fix.covariance = Mat3::Identity() * 1e-6;
+    (void)fix;
+  }
+  long during = 0;
+  for (int f = 1; f <= 60; ++f) {
+    if (f == 21) {
+      g_allocations = 0;
+      g_counting = true;
+    }
+    for (const auto& m : frames[static_cast<size_t>(f - 1)]) ASSERT_TRUE(t->push_range(m));
+    PositionFix fix;
+    fix.time = f * 0.01;
+    fix.transceiver = s.body_ids[0];
+    fix.position = t->state().segment<3>(0);
+    fix.covariance = Mat3::Identity() * 1e-6;
+    ASSERT_TRUE(t->push_fix(fix));
+    ASSERT_TRUE(t->advance(f * 0.01));
+  }
+  g_counting = false;
+  during = g_allocations.load();
+  EXPECT_EQ(during, 0) << method_name(method) << " allocated " << during << " times in 40 steps";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Methods, NoAllocation,
+    ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Aggregate, 0u),
+                      std::make_tuple(Method::MsComocap, Structure::Aggregate, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 0u),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u),
+                      std::make_tuple(Method::EnvOnly, Structure::Decoupled, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u)));
+
+}  // namespace
+}  // namespace comocap::filter
