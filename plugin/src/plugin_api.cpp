@@ -1,0 +1,80 @@
+// The plugin's one exported function and the table behind it. Each published minor version has
+// its own static copy of the table that differs only in struct_size and version, so a host sees
+// exactly the prefix it negotiated.
+#include <cstddef>
+
+#include "comocap/comocap_plugin.h"
+#include "inbox.hpp"
+
+namespace {
+
+constexpr uint32_t kMajor = COMOCAP_VERSION_MAJOR(COMOCAP_PLUGIN_API_VERSION);
+constexpr uint32_t kMinor = COMOCAP_VERSION_MINOR(COMOCAP_PLUGIN_API_VERSION);
+constexpr uint32_t kPatch = COMOCAP_VERSION_PATCH(COMOCAP_PLUGIN_API_VERSION);
+
+// The bytes each minor covers: the end of its last member. Append a line per new minor.
+constexpr uint32_t kSizeOfMinor[] = {
+    static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_0),  // 1.0: comocap.h + inbox
+};
+static_assert(sizeof(kSizeOfMinor) / sizeof(kSizeOfMinor[0]) == kMinor + 1,
+              "one size per published minor");
+static_assert(kSizeOfMinor[kMinor] == sizeof(comocap_plugin_api),
+              "the newest minor covers the whole table: a member was added without a new minor");
+
+// The 1.0 layout is frozen: these offsets are the ABI that shipped hosts rely on.
+static_assert(offsetof(comocap_plugin_api, struct_size) == 0, "size first");
+static_assert(offsetof(comocap_plugin_api, version) == 4, "version second");
+static_assert(offsetof(comocap_plugin_api, get_version) == 8, "functions from byte 8");
+static_assert(COMOCAP_PLUGIN_API_SIZE_1_0 == 8 + 31 * sizeof(void*), "1.0 has 31 functions");
+
+constexpr comocap_plugin_api make_table(uint32_t minor) {
+  comocap_plugin_api t{};
+  t.struct_size = kSizeOfMinor[minor];
+  t.version = COMOCAP_MAKE_VERSION(kMajor, minor, kPatch);
+  t.get_version = comocap_get_version;
+  t.get_version_string = comocap_get_version_string;
+  t.result_to_string = comocap_result_to_string;
+  t.rig_create = comocap_rig_create;
+  t.rig_destroy = comocap_rig_destroy;
+  t.rig_add_user = comocap_rig_add_user;
+  t.rig_add_transceiver = comocap_rig_add_transceiver;
+  t.rig_load_json = comocap_rig_load_json;
+  t.rig_get_counts = comocap_rig_get_counts;
+  t.rig_last_error = comocap_rig_last_error;
+  t.method_name = comocap_method_name;
+  t.method_from_name = comocap_method_from_name;
+  t.tracker_create = comocap_tracker_create;
+  t.tracker_destroy = comocap_tracker_destroy;
+  t.tracker_last_error = comocap_tracker_last_error;
+  t.tracker_push_ranges = comocap_tracker_push_ranges;
+  t.tracker_push_fix = comocap_tracker_push_fix;
+  t.tracker_set_initial_state = comocap_tracker_set_initial_state;
+  t.tracker_advance = comocap_tracker_advance;
+  t.tracker_time = comocap_tracker_time;
+  t.tracker_get_state = comocap_tracker_get_state;
+  t.tracker_get_states = comocap_tracker_get_states;
+  t.tracker_get_relative = comocap_tracker_get_relative;
+  t.tracker_get_diagnostics = comocap_tracker_get_diagnostics;
+  t.tracker_get_user_status = comocap_tracker_get_user_status;
+  t.inbox_create = comocap::plugin::inbox_create;
+  t.inbox_destroy = comocap::plugin::inbox_destroy;
+  t.inbox_push_ranges = comocap::plugin::inbox_push_ranges;
+  t.inbox_drain = comocap::plugin::inbox_drain;
+  t.inbox_get_stats = comocap::plugin::inbox_get_stats;
+  t.inbox_last_error = comocap::plugin::inbox_last_error;
+  return t;
+}
+
+const comocap_plugin_api kTables[] = {make_table(0)};
+
+}  // namespace
+
+extern "C" COMOCAP_PLUGIN_EXPORT comocap_result comocap_plugin_get_api(uint32_t requested_version,
+                                                                      const comocap_plugin_api** out_api) {
+  if (out_api == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
+  *out_api = nullptr;
+  if (COMOCAP_VERSION_MAJOR(requested_version) != kMajor) return COMOCAP_ERROR_VERSION_UNSUPPORTED;
+  const uint32_t wanted = COMOCAP_VERSION_MINOR(requested_version);
+  *out_api = &kTables[wanted < kMinor ? wanted : kMinor];
+  return COMOCAP_SUCCESS;
+}

@@ -1,0 +1,20 @@
+# Checks that LIBRARY exports exactly one function, comocap_plugin_get_api (plus the version node).
+#   cmake -DLIBRARY=libcomocap_plugin.so -DNM=nm -P check_exports.cmake
+execute_process(COMMAND ${NM} -D --defined-only ${LIBRARY} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${NM} failed on ${LIBRARY}: ${err}")
+endif()
+string(REPLACE "\n" ";" lines "${out}")
+set(exported)
+foreach(line ${lines})
+  # "0000000000012340 T comocap_plugin_get_api@@COMOCAP_PLUGIN_1"; "A" lines are version nodes.
+  if(line MATCHES "^[0-9a-fA-F]+ ([A-Za-z]) ([^@ ]+)")
+    if(NOT CMAKE_MATCH_1 STREQUAL "A")
+      list(APPEND exported ${CMAKE_MATCH_2})
+    endif()
+  endif()
+endforeach()
+if(NOT exported STREQUAL "comocap_plugin_get_api")
+  message(FATAL_ERROR "${LIBRARY} exports [${exported}], expected only comocap_plugin_get_api")
+endif()
+message(STATUS "${LIBRARY} exports only comocap_plugin_get_api")

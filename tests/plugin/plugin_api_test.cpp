@@ -1,0 +1,346 @@
+// The plugin as a host sees it: loaded with dlopen, everything through the negotiated table.
+// Negotiation and its refusals, the table's completeness and growth rule, the exports, and the
+// inbox's contracts (full policy, refusals at drain, equivalence with pushing directly).
+#include <dlfcn.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "comocap/comocap_plugin.h"
+
+namespace {
+
+class Plugin : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    library_ = dlopen(COMOCAP_PLUGIN_PATH, RTLD_NOW | RTLD_LOCAL);
+    ASSERT_NE(library_, nullptr) << dlerror();
+    void* symbol = dlsym(library_, COMOCAP_PLUGIN_ENTRY_POINT_NAME);
+    ASSERT_NE(symbol, nullptr);
+    std::memcpy(&get_api_, &symbol, sizeof get_api_);
+  }
+  static void TearDownTestSuite() {
+    if (library_) dlclose(library_);
+    library_ = nullptr;
+  }
+  void SetUp() override {
+    ASSERT_NE(get_api_, nullptr);
+    ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION, &api_), COMOCAP_SUCCESS);
+    ASSERT_NE(api_, nullptr);
+  }
+
+  // One user wearing four transceivers (ids 0-3) in a room with four anchors (ids 100-103).
+  comocap_tracker make_tracker(uint32_t max_pending = 65536) {
+    comocap_rig rig = nullptr;
+    EXPECT_EQ(api_->rig_create(&rig), COMOCAP_SUCCESS);
+    comocap_user_info user = COMOCAP_USER_INFO_INIT;
+    user.user_id = 1;
+    EXPECT_EQ(api_->rig_add_user(rig, &user), COMOCAP_SUCCESS);
+    for (int i = 0; i < 4; ++i) {
+      comocap_transceiver_info info = COMOCAP_TRANSCEIVER_INFO_INIT;
+      info.transceiver_id = 100u + static_cast<uint32_t>(i);
+      info.user_id = COMOCAP_ENVIRONMENT_USER;
+      for (int a = 0; a < 3; ++a) info.position[a] = kAnchors[i][a];
+      EXPECT_EQ(api_->rig_add_transceiver(rig, &info), COMOCAP_SUCCESS);
+      info.transceiver_id = static_cast<uint32_t>(i);
+      info.user_id = 1;
+      EXPECT_EQ(api_->rig_add_transceiver(rig, &info), COMOCAP_SUCCESS);
+    }
+    comocap_tracker_config config = COMOCAP_TRACKER_CONFIG_INIT;
+    config.max_pending = max_pending;
+    comocap_tracker tracker = nullptr;
+    EXPECT_EQ(api_->tracker_create(rig, &config, &tracker), COMOCAP_SUCCESS) << api_->rig_last_error(rig);
+    api_->rig_destroy(rig);
+    return tracker;
+  }
+
+  // The 16 exact ranges from the four body points to the four anchors at time t.
+  static std::vector<comocap_range_measurement> frame(double t) {
+    std::vector<comocap_range_measurement> out;
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) {
+        comocap_range_measurement m = COMOCAP_RANGE_MEASUREMENT_INIT;
+        const double dx = kBody[i][0] - kAnchors[j][0], dy = kBody[i][1] - kAnchors[j][1],
+                     dz = kBody[i][2] - kAnchors[j][2];
+        m.time = t;
+        m.from_id = static_cast<uint32_t>(i);
+        m.to_id = 100u + static_cast<uint32_t>(j);
+        m.range = std::sqrt(dx * dx + dy * dy + dz * dz);
+        m.sigma = 0.002;
+        out.push_back(m);
+      }
+    }
+    return out;
+  }
+
+  comocap_plugin_inbox make_inbox(comocap_tracker tracker, uint32_t capacity) {
+    comocap_plugin_inbox_config config = COMOCAP_PLUGIN_INBOX_CONFIG_INIT;
+    config.capacity = capacity;
+    comocap_plugin_inbox inbox = nullptr;
+    EXPECT_EQ(api_->inbox_create(tracker, &config, &inbox), COMOCAP_SUCCESS);
+    return inbox;
+  }
+
+  comocap_plugin_inbox_stats stats(comocap_plugin_inbox inbox) {
+    comocap_plugin_inbox_stats s = COMOCAP_PLUGIN_INBOX_STATS_INIT;
+    EXPECT_EQ(api_->inbox_get_stats(inbox, &s), COMOCAP_SUCCESS);
+    return s;
+  }
+
+  static constexpr double kAnchors[4][3] = {{0, 0, 0}, {4, 0, 0}, {0, 3, 0}, {0, 0, 4}};
+  static constexpr double kBody[4][3] = {{1.0, 1.7, 1.0}, {1.2, 1.2, 1.0}, {0.8, 1.2, 1.0}, {1.0, 0.1, 1.1}};
+  static void* library_;
+  static comocap_plugin_get_api_fn get_api_;
+  const comocap_plugin_api* api_ = nullptr;
+};
+
+void* Plugin::library_ = nullptr;
+comocap_plugin_get_api_fn Plugin::get_api_ = nullptr;
+
+/* ---- negotiation ----------------------------------------------------------------------------- */
+
+TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
+  EXPECT_EQ(api_->version, COMOCAP_PLUGIN_API_VERSION);
+  EXPECT_EQ(api_->struct_size, sizeof(comocap_plugin_api));
+  EXPECT_GE(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
+  // Every member after the two header words is a function pointer and none is missing.
+  const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
+  EXPECT_EQ(functions, 31u);
+  for (size_t i = 0; i < functions; ++i) {
+    void* fn = nullptr;
+    std::memcpy(&fn, reinterpret_cast<const char*>(api_) + offsetof(comocap_plugin_api, get_version) + i * sizeof(void*),
+                sizeof fn);
+    EXPECT_NE(fn, nullptr) << "table member " << i;
+  }
+  EXPECT_EQ(COMOCAP_VERSION_MAJOR(api_->get_version()), COMOCAP_VERSION_MAJOR(COMOCAP_HEADER_VERSION));
+  EXPECT_STREQ(api_->result_to_string(COMOCAP_ERROR_QUEUE_FULL), "COMOCAP_ERROR_QUEUE_FULL");
+}
+
+TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
+  const comocap_plugin_api* newer = nullptr;
+  // A host from the future (minor 9) gets what this plugin has: minor 0, and can see it.
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 9, 3), &newer), COMOCAP_SUCCESS);
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 0, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, inbox_last_error));
+  const comocap_plugin_api* patched = nullptr;
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 0, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 0, 0));
+}
+
+TEST_F(Plugin, RefusesAnotherMajorAndClearsTheOutPointer) {
+  const comocap_plugin_api* out = api_;
+  EXPECT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 0, 0), &out), COMOCAP_ERROR_VERSION_UNSUPPORTED);
+  EXPECT_EQ(out, nullptr);
+  out = api_;
+  // The library's own version (0.1.0) is not a table version: a host mixing them up is refused.
+  EXPECT_EQ(get_api_(COMOCAP_HEADER_VERSION, &out), COMOCAP_ERROR_VERSION_UNSUPPORTED);
+  EXPECT_EQ(out, nullptr);
+  EXPECT_EQ(get_api_(COMOCAP_MAKE_VERSION(1023, 1023, 4095), &out), COMOCAP_ERROR_VERSION_UNSUPPORTED);
+}
+
+TEST_F(Plugin, RefusesANullOutPointer) {
+  EXPECT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
+}
+
+TEST_F(Plugin, HasMacroTellsWhatAnOlderTableCovers) {
+  // A plugin of an older minor fills a shorter prefix: the macro stops at its end.
+  comocap_plugin_api shorter = *api_;
+  shorter.struct_size = static_cast<uint32_t>(offsetof(comocap_plugin_api, inbox_create));
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(&shorter, tracker_get_user_status));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(&shorter, inbox_create));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(static_cast<const comocap_plugin_api*>(nullptr), get_version));
+}
+
+TEST_F(Plugin, ExportsOnlyTheEntryPoint) {
+  EXPECT_EQ(dlsym(library_, "comocap_tracker_create"), nullptr);
+  EXPECT_EQ(dlsym(library_, "comocap_rig_create"), nullptr);
+  EXPECT_EQ(dlsym(library_, "comocap_get_version"), nullptr);
+}
+
+/* ---- the C API behind the table ------------------------------------------------------------- */
+
+TEST_F(Plugin, TracksThroughTheTableWithMessages) {
+  comocap_tracker tracker = make_tracker();
+  ASSERT_NE(tracker, nullptr);
+  for (int step = 1; step <= 20; ++step) {
+    const auto batch = frame(0.01 * step);
+    ASSERT_EQ(api_->tracker_push_ranges(tracker, batch.data(), static_cast<uint32_t>(batch.size())), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_advance(tracker, 0.01 * step), COMOCAP_SUCCESS);
+  }
+  comocap_transceiver_state state = COMOCAP_TRANSCEIVER_STATE_INIT;
+  ASSERT_EQ(api_->tracker_get_state(tracker, 0, &state), COMOCAP_SUCCESS);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(state.position[a], kBody[0][a], 0.01);
+  // A failed call through the table leaves its message on the handle.
+  comocap_range_measurement bad = frame(0.3)[0];
+  bad.to_id = 999;
+  EXPECT_EQ(api_->tracker_push_ranges(tracker, &bad, 1), COMOCAP_ERROR_UNKNOWN_ID);
+  EXPECT_NE(std::string(api_->tracker_last_error(tracker)).find("999"), std::string::npos)
+      << api_->tracker_last_error(tracker);
+  api_->tracker_destroy(tracker);
+  api_->tracker_destroy(nullptr);
+  api_->rig_destroy(nullptr);
+}
+
+/* ---- the inbox ---------------------------------------------------------------------------------- */
+
+TEST_F(Plugin, InboxCreateRefusesBadArguments) {
+  comocap_tracker tracker = make_tracker();
+  comocap_plugin_inbox inbox = reinterpret_cast<comocap_plugin_inbox>(this);
+  EXPECT_EQ(api_->inbox_create(tracker, nullptr, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(api_->inbox_create(nullptr, nullptr, &inbox), COMOCAP_ERROR_HANDLE_INVALID);
+  EXPECT_EQ(inbox, nullptr);
+  comocap_plugin_inbox_config config = COMOCAP_PLUGIN_INBOX_CONFIG_INIT;
+  config.type = COMOCAP_TYPE_TRACKER_CONFIG;
+  EXPECT_EQ(api_->inbox_create(tracker, &config, &inbox), COMOCAP_ERROR_STRUCTURE_TYPE);
+  config = COMOCAP_PLUGIN_INBOX_CONFIG_INIT;
+  config.capacity = 0;
+  EXPECT_EQ(api_->inbox_create(tracker, &config, &inbox), COMOCAP_ERROR_CONFIG_INVALID);
+  config.capacity = 16777217u;
+  EXPECT_EQ(api_->inbox_create(tracker, &config, &inbox), COMOCAP_ERROR_CONFIG_INVALID);
+  EXPECT_EQ(inbox, nullptr);
+  EXPECT_EQ(api_->inbox_create(tracker, nullptr, &inbox), COMOCAP_SUCCESS);  // defaults
+  EXPECT_EQ(stats(inbox).capacity, 8192u);
+  api_->inbox_destroy(inbox);
+  api_->inbox_destroy(nullptr);
+  api_->tracker_destroy(tracker);
+}
+
+TEST_F(Plugin, InboxRefusesAWholeBatchWhenFullAndCountsIt) {
+  comocap_tracker tracker = make_tracker();
+  comocap_plugin_inbox inbox = make_inbox(tracker, 20);
+  const auto batch = frame(0.01);  // 16 ranges
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 16), COMOCAP_SUCCESS);
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 5), COMOCAP_ERROR_QUEUE_FULL);  // 21 > 20
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 4), COMOCAP_SUCCESS);           // exactly full
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 1), COMOCAP_ERROR_QUEUE_FULL);
+  comocap_plugin_inbox_stats s = stats(inbox);
+  EXPECT_EQ(s.pushed, 20u);
+  EXPECT_EQ(s.dropped, 6u);
+  EXPECT_EQ(s.dropped_batches, 2u);
+  EXPECT_EQ(s.queued, 20u);
+  EXPECT_EQ(s.high_water, 20u);
+  uint32_t delivered = 0, refused = 99;
+  EXPECT_EQ(api_->inbox_drain(inbox, &delivered, &refused), COMOCAP_SUCCESS);
+  EXPECT_EQ(delivered, 20u);
+  EXPECT_EQ(refused, 0u);
+  // Drained: room again. A batch larger than the capacity never fits.
+  EXPECT_EQ(stats(inbox).queued, 0u);
+  const auto two = frame(0.02), three = frame(0.03);
+  std::vector<comocap_range_measurement> big(two);
+  big.insert(big.end(), three.begin(), three.end());
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, big.data(), static_cast<uint32_t>(big.size())), COMOCAP_ERROR_QUEUE_FULL);
+  s = stats(inbox);
+  EXPECT_EQ(s.delivered, 20u);
+  EXPECT_EQ(s.dropped, 38u);
+  EXPECT_EQ(s.queued, 0u);
+  api_->inbox_destroy(inbox);
+  api_->tracker_destroy(tracker);
+}
+
+TEST_F(Plugin, InboxPushRefusesBadArgumentsAndQueuesNothing) {
+  comocap_tracker tracker = make_tracker();
+  comocap_plugin_inbox inbox = make_inbox(tracker, 64);
+  auto batch = frame(0.01);
+  EXPECT_EQ(api_->inbox_push_ranges(nullptr, batch.data(), 1), COMOCAP_ERROR_HANDLE_INVALID);
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, nullptr, 3), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, nullptr, 0), COMOCAP_SUCCESS);
+  batch[7].type = COMOCAP_TYPE_POSITION_FIX;
+  EXPECT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 16), COMOCAP_ERROR_STRUCTURE_TYPE);
+  const comocap_plugin_inbox_stats s = stats(inbox);
+  EXPECT_EQ(s.pushed, 0u);
+  EXPECT_EQ(s.dropped, 0u);
+  EXPECT_EQ(s.queued, 0u);
+  comocap_plugin_inbox_stats wrong = COMOCAP_PLUGIN_INBOX_STATS_INIT;
+  wrong.type = COMOCAP_TYPE_STEP_DIAGNOSTICS;
+  EXPECT_EQ(api_->inbox_get_stats(inbox, &wrong), COMOCAP_ERROR_STRUCTURE_TYPE);
+  EXPECT_EQ(api_->inbox_get_stats(inbox, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(api_->inbox_get_stats(nullptr, &wrong), COMOCAP_ERROR_HANDLE_INVALID);
+  EXPECT_EQ(api_->inbox_drain(nullptr, nullptr, nullptr), COMOCAP_ERROR_HANDLE_INVALID);
+  EXPECT_STREQ(api_->inbox_last_error(nullptr), "invalid inbox handle");
+  api_->inbox_destroy(inbox);
+  api_->tracker_destroy(tracker);
+}
+
+TEST_F(Plugin, InboxDrainLosesOnlyTheRangesTheTrackerRefuses) {
+  comocap_tracker tracker = make_tracker();
+  comocap_plugin_inbox inbox = make_inbox(tracker, 64);
+  auto batch = frame(0.01);
+  batch[3].to_id = 4242;    // unknown transceiver
+  batch[9].range = -1.0;    // negative range
+  ASSERT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 16), COMOCAP_SUCCESS);
+  uint32_t delivered = 0, refused = 0;
+  EXPECT_EQ(api_->inbox_drain(inbox, &delivered, &refused), COMOCAP_SUCCESS);
+  EXPECT_EQ(delivered, 14u);
+  EXPECT_EQ(refused, 2u);
+  const std::string message = api_->inbox_last_error(inbox);
+  EXPECT_NE(message.find("range 0->4242"), std::string::npos) << message;
+  comocap_plugin_inbox_stats s = stats(inbox);
+  EXPECT_EQ(s.delivered, 14u);
+  EXPECT_EQ(s.refused, 2u);
+  EXPECT_EQ(s.last_refusal, COMOCAP_ERROR_UNKNOWN_ID);
+  // The 14 reached the tracker: advancing uses them.
+  ASSERT_EQ(api_->tracker_advance(tracker, 0.01), COMOCAP_SUCCESS);
+  comocap_step_diagnostics d = COMOCAP_STEP_DIAGNOSTICS_INIT;
+  ASSERT_EQ(api_->tracker_get_diagnostics(tracker, &d), COMOCAP_SUCCESS);
+  EXPECT_EQ(d.offered, 14u);
+  // A clean drain clears the message; an empty one too.
+  const auto next = frame(0.02);
+  ASSERT_EQ(api_->inbox_push_ranges(inbox, next.data(), 16), COMOCAP_SUCCESS);
+  EXPECT_EQ(api_->inbox_drain(inbox, &delivered, nullptr), COMOCAP_SUCCESS);
+  EXPECT_EQ(delivered, 16u);
+  EXPECT_STREQ(api_->inbox_last_error(inbox), "");
+  EXPECT_EQ(api_->inbox_drain(inbox, &delivered, &refused), COMOCAP_SUCCESS);
+  EXPECT_EQ(delivered, 0u);
+  EXPECT_EQ(refused, 0u);
+  api_->inbox_destroy(inbox);
+  api_->tracker_destroy(tracker);
+}
+
+TEST_F(Plugin, InboxDrainCountsWhatTheTrackersQueueCannotHold) {
+  comocap_tracker tracker = make_tracker(/*max_pending=*/10);
+  comocap_plugin_inbox inbox = make_inbox(tracker, 64);
+  const auto batch = frame(0.01);
+  ASSERT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 16), COMOCAP_SUCCESS);
+  uint32_t delivered = 0, refused = 0;
+  EXPECT_EQ(api_->inbox_drain(inbox, &delivered, &refused), COMOCAP_SUCCESS);
+  EXPECT_EQ(delivered, 10u);
+  EXPECT_EQ(refused, 6u);
+  EXPECT_EQ(stats(inbox).last_refusal, COMOCAP_ERROR_QUEUE_FULL);
+  api_->inbox_destroy(inbox);
+  api_->tracker_destroy(tracker);
+}
+
+TEST_F(Plugin, InboxGivesTheSameEstimatesAsPushingDirectly) {
+  comocap_tracker direct = make_tracker(), fed = make_tracker();
+  comocap_plugin_inbox inbox = make_inbox(fed, 256);
+  int dummy = 0;
+  for (int step = 1; step <= 30; ++step) {
+    const double t = 0.01 * step;
+    auto batch = frame(t);
+    batch[0].sigma = 0.001 * (1 + step % 3);
+    ASSERT_EQ(api_->tracker_push_ranges(direct, batch.data(), 16), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_advance(direct, t), COMOCAP_SUCCESS);
+    for (auto& m : batch) m.next = &dummy;  // not followed, not kept
+    // In two pushes, so batches are joined in the inbox.
+    ASSERT_EQ(api_->inbox_push_ranges(inbox, batch.data(), 7), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->inbox_push_ranges(inbox, batch.data() + 7, 9), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->inbox_drain(inbox, nullptr, nullptr), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_advance(fed, t), COMOCAP_SUCCESS);
+  }
+  for (uint32_t id = 0; id < 4; ++id) {
+    comocap_transceiver_state a = COMOCAP_TRANSCEIVER_STATE_INIT, b = COMOCAP_TRANSCEIVER_STATE_INIT;
+    ASSERT_EQ(api_->tracker_get_state(direct, id, &a), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_get_state(fed, id, &b), COMOCAP_SUCCESS);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(a.position[k], b.position[k]);
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(a.position_covariance[k], b.position_covariance[k]);
+  }
+  api_->inbox_destroy(inbox);
+  api_->tracker_destroy(fed);
+  api_->tracker_destroy(direct);
+}
+
+}  // namespace
