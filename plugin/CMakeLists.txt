@@ -19,12 +19,19 @@ install(FILES include/comocap/comocap_plugin.h DESTINATION ${CMAKE_INSTALL_INCLU
 install(DIRECTORY unity/ DESTINATION ${CMAKE_INSTALL_DATADIR}/comocap/unity
         FILES_MATCHING PATTERN "*.cs" PATTERN "*.config")
 
+# The top level adds this directory before it enables testing: enable it here for add_test.
+if(COMOCAP_BUILD_TESTS)
+  enable_testing()
+endif()
+
+# The C# binding for Unity-style engines (and its test).
+add_subdirectory(unity)
+
 if(NOT COMOCAP_BUILD_TESTS)
   return()
 endif()
 
 # ---- tests (tests/plugin/) ------------------------------------------------------------------
-enable_testing()
 set(plugin_tests ${CMAKE_SOURCE_DIR}/tests/plugin)
 find_package(GTest REQUIRED)
 include(GoogleTest)

@@ -1,0 +1,640 @@
+// Comocap.cs - the C# binding of the comocap engine plugin (libcomocap_plugin.so / comocap_plugin.dll),
+// for Unity-style engines and any Mono/.NET host. One file, no dependencies, no unsafe code.
+//
+// How it reaches the native code: the plugin exports one function, comocap_plugin_get_api; Plugin.Load
+// calls it through [DllImport("comocap_plugin")], negotiates the table version, and turns each
+// function pointer of the table into a delegate once. Every later call goes through those delegates.
+//
+// Rules, as in comocap_plugin.h:
+//  - Create the Rig, Tracker and Inbox on one thread (the engine's main thread) and make every
+//    Tracker call there. Inbox.Push may be called from any thread (a network thread), concurrently
+//    with the main thread's Inbox.Drain and Tracker calls.
+//  - Handles are SafeHandles: Dispose() frees them at once; a forgotten one is freed by the
+//    finalizer. An Inbox keeps its Tracker's native handle alive until the Inbox is released.
+//  - Failed calls throw ComocapException carrying the result code and the object's last-error
+//    message. The only expected, non-exceptional outcomes come back as bool: an estimate not ready
+//    yet (TryGetState, TryGetRelative) and a full inbox (Inbox.TryPush).
+//  - Per-frame calls do not allocate: arrays and structs are caller-owned and blittable, so the
+//    runtime pins them for the call instead of copying; pass a reused array with a count.
+using System;
+using System.Runtime.InteropServices;
+using Microsoft.Win32.SafeHandles;
+
+namespace Comocap
+{
+    public enum Result : int
+    {
+        Success = 0, NotReady = 1, EndOfStream = 2,
+        ErrorInvalidArgument = -1, ErrorHandleInvalid = -2, ErrorStructureType = -3,
+        ErrorSizeInsufficient = -4, ErrorOutOfMemory = -5, ErrorRuntimeFailure = -6,
+        ErrorVersionUnsupported = -7, ErrorCallOrder = -8,
+        ErrorNotFinite = -20, ErrorRangeInvalid = -21, ErrorSigmaInvalid = -22, ErrorUnknownId = -23,
+        ErrorSelfPair = -24, ErrorTimeBackwards = -25, ErrorDuplicateId = -26, ErrorNoEnvironment = -27,
+        ErrorEnvironmentPair = -28, ErrorQueueFull = -29, ErrorCovarianceInvalid = -30,
+        ErrorRigInvalid = -31, ErrorConfigInvalid = -32, ErrorNotBodyTransceiver = -33,
+        ErrorFileIo = -40, ErrorParse = -41, ErrorFormatMagic = -42, ErrorFormatVersion = -43,
+        ErrorChecksum = -44, ErrorTruncated = -45, ErrorNetwork = -46, ErrorAddress = -47,
+        ErrorAvatarLoad = -60, ErrorAvatarNoSkin = -61, ErrorBoneUnmapped = -62, ErrorBoneMap = -63,
+        ErrorNotCalibrated = -64, ErrorGlContext = -80, ErrorShader = -81, ErrorImage = -82,
+    }
+
+    public enum StructureType : int
+    {
+        RigUserInfo = 1, RigTransceiverInfo = 2, TrackerConfig = 3, RangeMeasurement = 4,
+        PositionFix = 5, TransceiverState = 6, RelativePosition = 7, StepDiagnostics = 8,
+        UserStatus = 9, PluginInboxConfig = 500, PluginInboxStats = 501,
+    }
+
+    public enum Method : int { Comocap = 0, MsComocap = 1, EnvOnly = 2, Joint = 3 }
+
+    /// <summary>A failed call: its result code and the native object's last-error message.</summary>
+    public sealed class ComocapException : Exception
+    {
+        public Result Code { get; private set; }
+        public ComocapException(Result code, string message)
+            : base(Plugin.ResultName(code) + (string.IsNullOrEmpty(message) ? "" : ": " + message))
+        {
+            Code = code;
+        }
+    }
+
+    // ---- the structs of comocap.h and comocap_plugin.h, field for field ----------------------
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct Double3
+    {
+        public double X, Y, Z;
+        public Double3(double x, double y, double z) { X = x; Y = y; Z = z; }
+        public double this[int i] { get { return i == 0 ? X : i == 1 ? Y : Z; } }
+    }
+
+    /// <summary>A row-major 3x3 matrix (double[9] in C).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    public struct Double3x3
+    {
+        public double M00, M01, M02, M10, M11, M12, M20, M21, M22;
+        public double this[int i]
+        {
+            get
+            {
+                switch (i)
+                {
+                    case 0: return M00; case 1: return M01; case 2: return M02;
+                    case 3: return M10; case 4: return M11; case 5: return M12;
+                    case 6: return M20; case 7: return M21; default: return M22;
+                }
+            }
+        }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct UserInfo
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint UserId;
+        public IntPtr Name; // const char*, set by Rig.AddUser
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct TransceiverInfo
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint TransceiverId;
+        public uint UserId;
+        public IntPtr Name; // const char*, set by Rig.AddTransceiver
+        public Double3 Position;
+        public double PositionSigma;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct TrackerConfig
+    {
+        public StructureType Type; public IntPtr Next;
+        public Method Method;
+        public double ProcessNoiseQ, DefaultRangeSigma, GateChi2, SelectionFraction, MaxRange,
+                      TimeTolerance, GroupWindow;
+        public uint MaxPending;
+        public double InitialPositionSigma, InitialVelocitySigma;
+
+        /// <summary>COMOCAP_TRACKER_CONFIG_INIT.</summary>
+        public static TrackerConfig Defaults()
+        {
+            TrackerConfig c = new TrackerConfig();
+            c.Type = StructureType.TrackerConfig;
+            c.Method = Method.Comocap;
+            c.ProcessNoiseQ = 10.0; c.DefaultRangeSigma = 0.002; c.GateChi2 = 16.0;
+            c.SelectionFraction = 2.0 / 3.0; c.MaxRange = 100.0; c.TimeTolerance = 0.05;
+            c.GroupWindow = 0.0; c.MaxPending = 65536u;
+            c.InitialPositionSigma = 0.05; c.InitialVelocitySigma = 0.5;
+            return c;
+        }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct RangeMeasurement
+    {
+        public StructureType Type; public IntPtr Next;
+        public double Time;
+        public uint FromId, ToId;
+        public double Range, Sigma;
+        public uint Flags;
+
+        public RangeMeasurement(double time, uint fromId, uint toId, double range, double sigma)
+        {
+            Type = StructureType.RangeMeasurement; Next = IntPtr.Zero;
+            Time = time; FromId = fromId; ToId = toId; Range = range; Sigma = sigma; Flags = 0;
+        }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct PositionFix
+    {
+        public StructureType Type; public IntPtr Next;
+        public double Time;
+        public uint TransceiverId;
+        public Double3 Position;
+        public Double3x3 Covariance;
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct TransceiverState
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint TransceiverId, UserId;
+        public int Initialised;
+        public Double3 Position, Velocity;
+        public Double3x3 PositionCovariance;
+        public static TransceiverState Init() { TransceiverState s = new TransceiverState(); s.Type = StructureType.TransceiverState; return s; }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct RelativePosition
+    {
+        public StructureType Type; public IntPtr Next;
+        public Double3 Offset;
+        public Double3x3 Covariance;
+        public static RelativePosition Init() { RelativePosition r = new RelativePosition(); r.Type = StructureType.RelativePosition; return r; }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct StepDiagnostics
+    {
+        public StructureType Type; public IntPtr Next;
+        public ulong Offered, Used, Gated, Deselected, Deferred, RefusedInvalid;
+        public double NisMean;
+        public ulong TotalUsed, TotalGated;
+        public static StepDiagnostics Init() { StepDiagnostics d = new StepDiagnostics(); d.Type = StructureType.StepDiagnostics; return d; }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct UserStatus
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint UserId, Flags;
+        public Double3 UnobservableAxis;
+        public double WeakestModeSigma, NisMean;
+        public static UserStatus Init() { UserStatus s = new UserStatus(); s.Type = StructureType.UserStatus; return s; }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct InboxConfig
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint Capacity;
+        public static InboxConfig Defaults() { InboxConfig c = new InboxConfig(); c.Type = StructureType.PluginInboxConfig; c.Capacity = 8192u; return c; }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct InboxStats
+    {
+        public StructureType Type; public IntPtr Next;
+        public ulong Pushed, Dropped, DroppedBatches, Delivered, Refused;
+        public Result LastRefusal;
+        public uint Queued, Capacity, HighWater;
+        public static InboxStats Init() { InboxStats s = new InboxStats(); s.Type = StructureType.PluginInboxStats; return s; }
+    }
+
+    // ---- the table --------------------------------------------------------------------------
+
+    /// <summary>comocap_plugin_api 1.0: two header words, then 31 function pointers in order.</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    internal struct NativeTable
+    {
+        public uint StructSize, Version;
+        public IntPtr GetVersion, GetVersionString, ResultToString;
+        public IntPtr RigCreate, RigDestroy, RigAddUser, RigAddTransceiver, RigLoadJson, RigGetCounts, RigLastError;
+        public IntPtr MethodName, MethodFromName;
+        public IntPtr TrackerCreate, TrackerDestroy, TrackerLastError, TrackerPushRanges, TrackerPushFix,
+                      TrackerSetInitialState, TrackerAdvance, TrackerTime, TrackerGetState, TrackerGetStates,
+                      TrackerGetRelative, TrackerGetDiagnostics, TrackerGetUserStatus;
+        public IntPtr InboxCreate, InboxDestroy, InboxPushRanges, InboxDrain, InboxGetStats, InboxLastError;
+    }
+
+    internal static class Fn
+    {
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate uint GetVersion();
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr GetString();
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr ResultToString(Result r);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result RigCreate(out IntPtr rig);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate void Destroy(IntPtr handle);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result RigAddUser(RigHandle rig, ref UserInfo info);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result RigAddTransceiver(RigHandle rig, ref TransceiverInfo info);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result RigLoadJson(RigHandle rig, [MarshalAs(UnmanagedType.LPStr)] string path);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result RigGetCounts(RigHandle rig, out uint users, out uint body, out uint environment);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr RigLastError(RigHandle rig);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr MethodName(Method m);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result MethodFromName([MarshalAs(UnmanagedType.LPStr)] string name, out Method m);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerCreate(RigHandle rig, ref TrackerConfig config, out IntPtr tracker);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr TrackerLastError(TrackerHandle tracker);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerPushRanges(TrackerHandle tracker, [In] RangeMeasurement[] ranges, uint count);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerPushFix(TrackerHandle tracker, ref PositionFix fix);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerSetInitialState(TrackerHandle tracker, uint id, ref Double3 position, ref Double3 velocity, double positionSigma, double velocitySigma);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerAdvance(TrackerHandle tracker, double t);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate double TrackerTime(TrackerHandle tracker);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetState(TrackerHandle tracker, uint id, ref TransceiverState state);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetStates(TrackerHandle tracker, uint capacity, out uint count, [In, Out] TransceiverState[] states);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetRelative(TrackerHandle tracker, uint a, uint b, ref RelativePosition relative);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetDiagnostics(TrackerHandle tracker, ref StepDiagnostics diagnostics);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetUserStatus(TrackerHandle tracker, uint user, ref UserStatus status);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxCreate(TrackerHandle tracker, ref InboxConfig config, out IntPtr inbox);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxPushRanges(InboxHandle inbox, [In] RangeMeasurement[] ranges, uint count);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxDrain(InboxHandle inbox, out uint delivered, out uint refused);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxGetStats(InboxHandle inbox, ref InboxStats stats);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr InboxLastError(InboxHandle inbox);
+    }
+
+    /// <summary>The loaded plugin: version negotiation and the table as delegates.</summary>
+    public static class Plugin
+    {
+        /// <summary>The table version this binding is written against (COMOCAP_PLUGIN_API_VERSION).</summary>
+        public static readonly uint ApiVersion = MakeVersion(1, 0, 0);
+        /// <summary>The name for DllImport: libcomocap_plugin.so, comocap_plugin.dll, libcomocap_plugin.dylib.</summary>
+        public const string LibraryName = "comocap_plugin";
+
+        public static uint MakeVersion(uint major, uint minor, uint patch) { return (major << 22) | (minor << 12) | patch; }
+        public static uint VersionMajor(uint v) { return (v >> 22) & 0x3FFu; }
+        public static uint VersionMinor(uint v) { return (v >> 12) & 0x3FFu; }
+
+        [DllImport(LibraryName, CallingConvention = CallingConvention.Cdecl)]
+        private static extern Result comocap_plugin_get_api(uint requestedVersion, out IntPtr table);
+
+        private static readonly object loadLock = new object();
+        private static volatile bool loaded;
+        /// <summary>The negotiated version and the size of the table the plugin filled.</summary>
+        public static uint NegotiatedVersion { get; private set; }
+        public static uint TableSize { get; private set; }
+
+        internal static Fn.GetVersion getVersion;
+        internal static Fn.GetString getVersionString;
+        internal static Fn.ResultToString resultToString;
+        internal static Fn.RigCreate rigCreate;
+        internal static Fn.Destroy rigDestroy, trackerDestroy, inboxDestroy;
+        internal static Fn.RigAddUser rigAddUser;
+        internal static Fn.RigAddTransceiver rigAddTransceiver;
+        internal static Fn.RigLoadJson rigLoadJson;
+        internal static Fn.RigGetCounts rigGetCounts;
+        internal static Fn.RigLastError rigLastError;
+        internal static Fn.MethodName methodName;
+        internal static Fn.MethodFromName methodFromName;
+        internal static Fn.TrackerCreate trackerCreate;
+        internal static Fn.TrackerLastError trackerLastError;
+        internal static Fn.TrackerPushRanges trackerPushRanges;
+        internal static Fn.TrackerPushFix trackerPushFix;
+        internal static Fn.TrackerSetInitialState trackerSetInitialState;
+        internal static Fn.TrackerAdvance trackerAdvance;
+        internal static Fn.TrackerTime trackerTime;
+        internal static Fn.TrackerGetState trackerGetState;
+        internal static Fn.TrackerGetStates trackerGetStates;
+        internal static Fn.TrackerGetRelative trackerGetRelative;
+        internal static Fn.TrackerGetDiagnostics trackerGetDiagnostics;
+        internal static Fn.TrackerGetUserStatus trackerGetUserStatus;
+        internal static Fn.InboxCreate inboxCreate;
+        internal static Fn.InboxPushRanges inboxPushRanges;
+        internal static Fn.InboxDrain inboxDrain;
+        internal static Fn.InboxGetStats inboxGetStats;
+        internal static Fn.InboxLastError inboxLastError;
+
+        /// <summary>Asks the plugin for a table version without loading it into the binding: the
+        /// negotiated version, or a ComocapException (VersionUnsupported for another major).</summary>
+        public static uint Negotiate(uint requestedVersion)
+        {
+            IntPtr table;
+            Result r = comocap_plugin_get_api(requestedVersion, out table);
+            if (r < 0) throw new ComocapException(r, "the plugin refused table version " +
+                VersionMajor(requestedVersion) + "." + VersionMinor(requestedVersion));
+            return (uint)Marshal.ReadInt32(table, 4);
+        }
+
+        /// <summary>Loads the table (once; later calls return at once). Any thread.</summary>
+        public static void Load()
+        {
+            if (loaded) return;
+            lock (loadLock)
+            {
+                if (loaded) return;
+                IntPtr tablePtr;
+                Result r = comocap_plugin_get_api(ApiVersion, out tablePtr);
+                if (r < 0) throw new ComocapException(r, "the plugin refused table version 1.0");
+                NativeTable t = (NativeTable)Marshal.PtrToStructure(tablePtr, typeof(NativeTable));
+                if (t.StructSize < Marshal.SizeOf(typeof(NativeTable)))
+                    throw new ComocapException(Result.ErrorVersionUnsupported,
+                        "the plugin's table has " + t.StructSize + " bytes, the binding needs " + Marshal.SizeOf(typeof(NativeTable)));
+                NegotiatedVersion = t.Version;
+                TableSize = t.StructSize;
+                getVersion = Bind<Fn.GetVersion>(t.GetVersion);
+                getVersionString = Bind<Fn.GetString>(t.GetVersionString);
+                resultToString = Bind<Fn.ResultToString>(t.ResultToString);
+                rigCreate = Bind<Fn.RigCreate>(t.RigCreate);
+                rigDestroy = Bind<Fn.Destroy>(t.RigDestroy);
+                rigAddUser = Bind<Fn.RigAddUser>(t.RigAddUser);
+                rigAddTransceiver = Bind<Fn.RigAddTransceiver>(t.RigAddTransceiver);
+                rigLoadJson = Bind<Fn.RigLoadJson>(t.RigLoadJson);
+                rigGetCounts = Bind<Fn.RigGetCounts>(t.RigGetCounts);
+                rigLastError = Bind<Fn.RigLastError>(t.RigLastError);
+                methodName = Bind<Fn.MethodName>(t.MethodName);
+                methodFromName = Bind<Fn.MethodFromName>(t.MethodFromName);
+                trackerCreate = Bind<Fn.TrackerCreate>(t.TrackerCreate);
+                trackerDestroy = Bind<Fn.Destroy>(t.TrackerDestroy);
+                trackerLastError = Bind<Fn.TrackerLastError>(t.TrackerLastError);
+                trackerPushRanges = Bind<Fn.TrackerPushRanges>(t.TrackerPushRanges);
+                trackerPushFix = Bind<Fn.TrackerPushFix>(t.TrackerPushFix);
+                trackerSetInitialState = Bind<Fn.TrackerSetInitialState>(t.TrackerSetInitialState);
+                trackerAdvance = Bind<Fn.TrackerAdvance>(t.TrackerAdvance);
+                trackerTime = Bind<Fn.TrackerTime>(t.TrackerTime);
+                trackerGetState = Bind<Fn.TrackerGetState>(t.TrackerGetState);
+                trackerGetStates = Bind<Fn.TrackerGetStates>(t.TrackerGetStates);
+                trackerGetRelative = Bind<Fn.TrackerGetRelative>(t.TrackerGetRelative);
+                trackerGetDiagnostics = Bind<Fn.TrackerGetDiagnostics>(t.TrackerGetDiagnostics);
+                trackerGetUserStatus = Bind<Fn.TrackerGetUserStatus>(t.TrackerGetUserStatus);
+                inboxCreate = Bind<Fn.InboxCreate>(t.InboxCreate);
+                inboxDestroy = Bind<Fn.Destroy>(t.InboxDestroy);
+                inboxPushRanges = Bind<Fn.InboxPushRanges>(t.InboxPushRanges);
+                inboxDrain = Bind<Fn.InboxDrain>(t.InboxDrain);
+                inboxGetStats = Bind<Fn.InboxGetStats>(t.InboxGetStats);
+                inboxLastError = Bind<Fn.InboxLastError>(t.InboxLastError);
+                loaded = true;
+            }
+        }
+
+        private static T Bind<T>(IntPtr fn) where T : class
+        {
+            if (fn == IntPtr.Zero) throw new ComocapException(Result.ErrorRuntimeFailure, "the plugin's table has a NULL entry for " + typeof(T).Name);
+            return (T)(object)Marshal.GetDelegateForFunctionPointer(fn, typeof(T));
+        }
+
+        /// <summary>The library version packed as COMOCAP_MAKE_VERSION, and as text.</summary>
+        public static uint LibraryVersion { get { Load(); return getVersion(); } }
+        public static string LibraryVersionString { get { Load(); return Marshal.PtrToStringAnsi(getVersionString()); } }
+
+        /// <summary>"COMOCAP_ERROR_QUEUE_FULL" and so on.</summary>
+        public static string ResultName(Result r)
+        {
+            if (!loaded) return r.ToString();
+            return Marshal.PtrToStringAnsi(resultToString(r));
+        }
+
+        public static string MethodName(Method m) { Load(); return Marshal.PtrToStringAnsi(methodName(m)); }
+
+        public static Method ParseMethod(string name)
+        {
+            Load();
+            Method m;
+            Result r = methodFromName(name, out m);
+            if (r < 0) throw new ComocapException(r, "unknown method '" + name + "'");
+            return m;
+        }
+    }
+
+    // ---- handles ------------------------------------------------------------------------------
+
+    public sealed class RigHandle : SafeHandleZeroOrMinusOneIsInvalid
+    {
+        public RigHandle() : base(true) { }
+        internal RigHandle(IntPtr h) : base(true) { SetHandle(h); }
+        protected override bool ReleaseHandle() { Plugin.rigDestroy(handle); return true; }
+    }
+
+    public sealed class TrackerHandle : SafeHandleZeroOrMinusOneIsInvalid
+    {
+        public TrackerHandle() : base(true) { }
+        internal TrackerHandle(IntPtr h) : base(true) { SetHandle(h); }
+        protected override bool ReleaseHandle() { Plugin.trackerDestroy(handle); return true; }
+    }
+
+    /// <summary>Holds a reference on its tracker's handle, so the tracker is destroyed after it.</summary>
+    public sealed class InboxHandle : SafeHandleZeroOrMinusOneIsInvalid
+    {
+        private TrackerHandle tracker;
+        public InboxHandle() : base(true) { }
+        internal InboxHandle(IntPtr h, TrackerHandle owner) : base(true)
+        {
+            bool added = false;
+            owner.DangerousAddRef(ref added);
+            tracker = owner;
+            SetHandle(h);
+        }
+        protected override bool ReleaseHandle()
+        {
+            Plugin.inboxDestroy(handle);
+            if (tracker != null) tracker.DangerousRelease();
+            return true;
+        }
+    }
+
+    // ---- objects ------------------------------------------------------------------------------
+
+    /// <summary>Who wears which transceiver, and the fixed ones in the room. Build it, create
+    /// trackers from it (they copy it), then dispose it.</summary>
+    public sealed class Rig : IDisposable
+    {
+        public const uint EnvironmentUser = uint.MaxValue;
+        internal readonly RigHandle Handle;
+
+        public Rig()
+        {
+            Plugin.Load();
+            IntPtr h;
+            Result r = Plugin.rigCreate(out h);
+            if (r < 0) throw new ComocapException(r, "rig_create");
+            Handle = new RigHandle(h);
+        }
+
+        public void Dispose() { Handle.Dispose(); }
+
+        private void Check(Result r) { if (r < 0) throw new ComocapException(r, Marshal.PtrToStringAnsi(Plugin.rigLastError(Handle))); }
+
+        public void AddUser(uint userId, string name)
+        {
+            IntPtr text = name == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(name);
+            try
+            {
+                UserInfo info = new UserInfo();
+                info.Type = StructureType.RigUserInfo;
+                info.UserId = userId;
+                info.Name = text;
+                Check(Plugin.rigAddUser(Handle, ref info));
+            }
+            finally { if (text != IntPtr.Zero) Marshal.FreeHGlobal(text); }
+        }
+
+        /// <summary>A transceiver worn by a user.</summary>
+        public void AddBodyTransceiver(uint transceiverId, uint userId, string name)
+        {
+            Add(transceiverId, userId, name, new Double3(), 0.0);
+        }
+
+        /// <summary>A transceiver fixed in the room at a surveyed position.</summary>
+        public void AddAnchor(uint transceiverId, Double3 position, double positionSigma, string name)
+        {
+            Add(transceiverId, EnvironmentUser, name, position, positionSigma);
+        }
+
+        private void Add(uint transceiverId, uint userId, string name, Double3 position, double sigma)
+        {
+            IntPtr text = name == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(name);
+            try
+            {
+                TransceiverInfo info = new TransceiverInfo();
+                info.Type = StructureType.RigTransceiverInfo;
+                info.TransceiverId = transceiverId;
+                info.UserId = userId;
+                info.Name = text;
+                info.Position = position;
+                info.PositionSigma = sigma;
+                Check(Plugin.rigAddTransceiver(Handle, ref info));
+            }
+            finally { if (text != IntPtr.Zero) Marshal.FreeHGlobal(text); }
+        }
+
+        public void LoadJson(string path) { Check(Plugin.rigLoadJson(Handle, path)); }
+
+        public void GetCounts(out uint users, out uint bodyTransceivers, out uint environmentTransceivers)
+        {
+            Check(Plugin.rigGetCounts(Handle, out users, out bodyTransceivers, out environmentTransceivers));
+        }
+    }
+
+    /// <summary>The cooperative EKF. Not internally synchronised: call it from one thread.</summary>
+    public sealed class Tracker : IDisposable
+    {
+        internal readonly TrackerHandle Handle;
+
+        public Tracker(Rig rig) : this(rig, TrackerConfig.Defaults()) { }
+
+        public Tracker(Rig rig, TrackerConfig config)
+        {
+            Plugin.Load();
+            IntPtr h;
+            Result r = Plugin.trackerCreate(rig.Handle, ref config, out h);
+            if (r < 0) throw new ComocapException(r, Marshal.PtrToStringAnsi(Plugin.rigLastError(rig.Handle)));
+            Handle = new TrackerHandle(h);
+        }
+
+        public void Dispose() { Handle.Dispose(); }
+
+        /// <summary>The message of the last failed call, "" after a success.</summary>
+        public string LastError { get { return Marshal.PtrToStringAnsi(Plugin.trackerLastError(Handle)); } }
+
+        private void Check(Result r) { if (r < 0) throw new ComocapException(r, LastError); }
+
+        /// <summary>Queues ranges[0..count) for the next Advance; all or none (see comocap.h).</summary>
+        public void PushRanges(RangeMeasurement[] ranges, int count)
+        {
+            if (ranges == null || count < 0 || count > ranges.Length) throw new ArgumentOutOfRangeException("count");
+            Check(Plugin.trackerPushRanges(Handle, ranges, (uint)count));
+        }
+
+        public void PushFix(ref PositionFix fix) { Check(Plugin.trackerPushFix(Handle, ref fix)); }
+
+        public void SetInitialState(uint transceiverId, Double3 position, Double3 velocity, double positionSigma, double velocitySigma)
+        {
+            Check(Plugin.trackerSetInitialState(Handle, transceiverId, ref position, ref velocity, positionSigma, velocitySigma));
+        }
+
+        public void Advance(double t) { Check(Plugin.trackerAdvance(Handle, t)); }
+
+        /// <summary>The tracker's time (s), NaN before the first Advance.</summary>
+        public double Time { get { return Plugin.trackerTime(Handle); } }
+
+        /// <summary>Fills state; false (NotReady) while the transceiver has no estimate. Set
+        /// state.Type once (TransceiverState.Init()).</summary>
+        public bool TryGetState(uint transceiverId, ref TransceiverState state)
+        {
+            Result r = Plugin.trackerGetState(Handle, transceiverId, ref state);
+            Check(r);
+            return r == Result.Success;
+        }
+
+        /// <summary>Every body transceiver's estimate in rig order; returns the count. The array
+        /// must hold that many, each with Type set (TransceiverState.Init()).</summary>
+        public int GetStates(TransceiverState[] states)
+        {
+            uint count;
+            Check(Plugin.trackerGetStates(Handle, (uint)(states == null ? 0 : states.Length), out count, states));
+            return (int)count;
+        }
+
+        /// <summary>The vector from transceiver a to b with its covariance; false while either has no estimate.</summary>
+        public bool TryGetRelative(uint a, uint b, ref RelativePosition relative)
+        {
+            Result r = Plugin.trackerGetRelative(Handle, a, b, ref relative);
+            Check(r);
+            return r == Result.Success;
+        }
+
+        public void GetDiagnostics(ref StepDiagnostics diagnostics) { Check(Plugin.trackerGetDiagnostics(Handle, ref diagnostics)); }
+
+        public void GetUserStatus(uint userId, ref UserStatus status) { Check(Plugin.trackerGetUserStatus(Handle, userId, ref status)); }
+    }
+
+    /// <summary>A bounded, lock-protected queue of ranges in front of one tracker. TryPush from any
+    /// thread; Drain, Dispose and LastError on the tracker's thread.</summary>
+    public sealed class Inbox : IDisposable
+    {
+        internal readonly InboxHandle Handle;
+
+        public Inbox(Tracker tracker, uint capacity)
+        {
+            InboxConfig config = InboxConfig.Defaults();
+            config.Capacity = capacity;
+            IntPtr h;
+            Result r = Plugin.inboxCreate(tracker.Handle, ref config, out h);
+            if (r < 0) throw new ComocapException(r, "inbox_create with capacity " + capacity);
+            Handle = new InboxHandle(h, tracker.Handle);
+        }
+
+        /// <summary>Stop the producers first.</summary>
+        public void Dispose() { Handle.Dispose(); }
+
+        /// <summary>Copies ranges[0..count) into the inbox; false when it is full (the whole batch
+        /// is refused and counted in InboxStats.Dropped). Any thread.</summary>
+        public bool TryPush(RangeMeasurement[] ranges, int count)
+        {
+            if (ranges == null || count < 0 || count > ranges.Length) throw new ArgumentOutOfRangeException("count");
+            Result r = Plugin.inboxPushRanges(Handle, ranges, (uint)count);
+            if (r == Result.ErrorQueueFull) return false;
+            if (r < 0) throw new ComocapException(r, "inbox push");
+            return true;
+        }
+
+        /// <summary>Moves every queued range into the tracker; returns how many it took. Ranges
+        /// the tracker refused are counted in refused (message: LastError).</summary>
+        public int Drain(out int refused)
+        {
+            uint delivered, refusedCount;
+            Result r = Plugin.inboxDrain(Handle, out delivered, out refusedCount);
+            if (r < 0) throw new ComocapException(r, "inbox drain");
+            refused = (int)refusedCount;
+            return (int)delivered;
+        }
+
+        /// <summary>Any thread. Set stats.Type once (InboxStats.Init()).</summary>
+        public void GetStats(ref InboxStats stats)
+        {
+            Result r = Plugin.inboxGetStats(Handle, ref stats);
+            if (r < 0) throw new ComocapException(r, "inbox stats");
+        }
+
+        public string LastError { get { return Marshal.PtrToStringAnsi(Plugin.inboxLastError(Handle)); } }
+    }
+}

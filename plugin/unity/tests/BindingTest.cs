@@ -1,0 +1,384 @@
+// The C# binding's test, run with mono against the built plugin:
+//   mono BindingTest.exe REFERENCE_ESTIMATES LAYOUT_FILE FRAMES
+// 1. every binding struct has the header's size and field offsets (LAYOUT_FILE from struct_layout);
+// 2. negotiation through the binding, and its refusals;
+// 3. the two-person scene of samples/plugin_host/scene.h, reproduced here bit for bit, tracked
+//    through the binding: the final estimates match the C host's (REFERENCE_ESTIMATES) to 1e-12,
+//    and the per-frame loop allocates no managed memory;
+// 4. failures become ComocapException with the tracker's message and change nothing;
+//    disposed handles are refused;
+// 5. the same scene fed from a producer thread through an Inbox gives the same estimates.
+using System;
+using System.Collections.Generic;
+using System.Globalization;
+using System.IO;
+using System.Runtime.InteropServices;
+using System.Threading;
+using Comocap;
+
+static class Scene
+{
+    public const int Users = 2, PerUser = 13, Anchors = 4, Body = Users * PerUser;
+    public const int RangesPerFrame = Body * Anchors + Body * (Body - 1) / 2;
+    public const double Rate = 120.0, Sigma = 0.002, Pi = 3.14159265358979323846;
+    public const ulong Seed = 7;
+    public static readonly double[] AnchorXyz = { -3, 0.2, -3, 3, 2.5, -3, 3, 0.2, 3, -3, 2.5, 3 };
+
+    public static uint BodyId(int user, int k) { return (uint)((user + 1) * 100 + k); }
+    public static uint AnchorId(int e) { return (uint)(1000 + e); }
+    public static double FrameTime(int frame) { return frame / Rate; }
+
+    static ulong NextU64(ref ulong s)
+    {
+        ulong z = (s += 0x9E3779B97F4A7C15UL);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9UL;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBUL;
+        return z ^ (z >> 31);
+    }
+
+    static double Noise(ref ulong s, double sigma)
+    {
+        double sum = 0.0;
+        for (int i = 0; i < 12; ++i) sum += (double)(NextU64(ref s) >> 11) * (1.0 / 9007199254740992.0);
+        return sigma * (sum - 6.0);
+    }
+
+    // truth: [Users * PerUser * 3], user-major.
+    public static void BodyPoints(int user, double t, double[] truth)
+    {
+        double dir = user == 0 ? 1.0 : -1.0;
+        double z0 = -1.0 * dir, speed = 0.35 * dir;
+        double cz = z0 + speed * (t < 2.0 ? t : 2.0);
+        for (int k = 0; k < PerUser; ++k)
+        {
+            double a = 2.0 * Pi * k / PerUser;
+            int o = (user * PerUser + k) * 3;
+            truth[o + 0] = 0.2 * Math.Cos(a) + (user == 0 ? 0.0 : 0.05);
+            truth[o + 1] = 0.1 + 1.6 * k / (PerUser - 1);
+            truth[o + 2] = cz + 0.12 * Math.Sin(a) + 0.05 * Math.Sin(3.0 * t + k);
+        }
+    }
+
+    static double Distance(double[] a, int ao, double[] b, int bo)
+    {
+        double dx = a[ao] - b[bo], dy = a[ao + 1] - b[bo + 1], dz = a[ao + 2] - b[bo + 2];
+        return Math.Sqrt(dx * dx + dy * dy + dz * dz);
+    }
+
+    public static void Frame(int frame, ref ulong rng, double[] truth, RangeMeasurement[] output)
+    {
+        double t = FrameTime(frame);
+        int n = 0;
+        for (int u = 0; u < Users; ++u) BodyPoints(u, t, truth);
+        for (int u = 0; u < Users; ++u)
+            for (int k = 0; k < PerUser; ++k)
+            {
+                int ko = (u * PerUser + k) * 3;
+                for (int e = 0; e < Anchors; ++e)
+                {
+                    double range = Distance(truth, ko, AnchorXyz, 3 * e) + Noise(ref rng, Sigma);
+                    output[n++] = new RangeMeasurement(t, BodyId(u, k), AnchorId(e), range, Sigma);
+                }
+                for (int v = u; v < Users; ++v)
+                    for (int j = (v == u ? k + 1 : 0); j < PerUser; ++j)
+                    {
+                        double range = Distance(truth, ko, truth, (v * PerUser + j) * 3) + Noise(ref rng, Sigma);
+                        output[n++] = new RangeMeasurement(t, BodyId(u, k), BodyId(v, j), range, Sigma);
+                    }
+            }
+    }
+
+    public static Tracker MakeTracker()
+    {
+        using (Rig rig = new Rig())
+        {
+            for (int u = 0; u < Users; ++u)
+            {
+                rig.AddUser((uint)(u + 1), u == 0 ? "walker +z" : "walker -z");
+                for (int k = 0; k < PerUser; ++k) rig.AddBodyTransceiver(BodyId(u, k), (uint)(u + 1), null);
+            }
+            for (int e = 0; e < Anchors; ++e)
+                rig.AddAnchor(AnchorId(e), new Double3(AnchorXyz[3 * e], AnchorXyz[3 * e + 1], AnchorXyz[3 * e + 2]), 0.0, "anchor");
+            return new Tracker(rig); // the tracker copies the rig, which is disposed here
+        }
+    }
+}
+
+static class BindingTest
+{
+    static int failures;
+
+    static void Expect(bool condition, string what)
+    {
+        if (condition) return;
+        Console.Error.WriteLine("FAILED: " + what);
+        ++failures;
+    }
+
+    static void CheckLayout(string path)
+    {
+        int checkedCount = 0;
+        foreach (string line in File.ReadAllLines(path))
+        {
+            string[] parts = line.Split(' ');
+            int expected = int.Parse(parts[1], CultureInfo.InvariantCulture);
+            string[] name = parts[0].Split('.');
+            Type type = typeof(Tracker).Assembly.GetType("Comocap." + name[0]);
+            if (type == null) { Expect(false, "the binding has no struct " + name[0]); continue; }
+            int actual = name.Length == 1 ? Marshal.SizeOf(type) : (int)Marshal.OffsetOf(type, name[1]);
+            Expect(actual == expected, parts[0] + ": C says " + expected + ", C# says " + actual);
+            ++checkedCount;
+        }
+        Expect(checkedCount > 40, "the layout file has the expected entries");
+        Console.WriteLine("layout: " + checkedCount + " sizes and offsets match the C headers");
+    }
+
+    static void CheckNegotiation()
+    {
+        Plugin.Load();
+        Expect(Plugin.NegotiatedVersion == Plugin.ApiVersion, "negotiated 1.0");
+        Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 7, 0)) == Plugin.MakeVersion(1, 0, 0), "a newer minor is answered with 1.0");
+        try
+        {
+            Plugin.Negotiate(Plugin.MakeVersion(2, 0, 0));
+            Expect(false, "major 2 must be refused");
+        }
+        catch (ComocapException e)
+        {
+            Expect(e.Code == Result.ErrorVersionUnsupported, "major 2 refused with VersionUnsupported, got " + e.Code);
+        }
+        Console.WriteLine("plugin: comocap " + Plugin.LibraryVersionString + ", table " +
+                          Plugin.VersionMajor(Plugin.NegotiatedVersion) + "." + Plugin.VersionMinor(Plugin.NegotiatedVersion) +
+                          " (" + Plugin.TableSize + " bytes)");
+    }
+
+    // id -> 16 numbers (initialised, p, v, P) from the C host's file.
+    static Dictionary<uint, double[]> ReadReference(string path)
+    {
+        var result = new Dictionary<uint, double[]>();
+        foreach (string line in File.ReadAllLines(path))
+        {
+            if (line.StartsWith("#")) continue;
+            string[] f = line.Split(' ');
+            double[] values = new double[16];
+            for (int i = 0; i < 16; ++i) values[i] = double.Parse(f[i + 1], NumberStyles.Float, CultureInfo.InvariantCulture);
+            result[uint.Parse(f[0], CultureInfo.InvariantCulture)] = values;
+        }
+        return result;
+    }
+
+    static double CompareWithReference(Tracker tracker, Dictionary<uint, double[]> reference, string what)
+    {
+        TransceiverState[] states = new TransceiverState[Scene.Body];
+        for (int i = 0; i < states.Length; ++i) states[i] = TransceiverState.Init();
+        int count = tracker.GetStates(states);
+        Expect(count == reference.Count, what + ": " + count + " states, the C host wrote " + reference.Count);
+        double worst = 0.0;
+        for (int i = 0; i < count; ++i)
+        {
+            double[] r;
+            if (!reference.TryGetValue(states[i].TransceiverId, out r)) { Expect(false, what + ": id " + states[i].TransceiverId + " not in the reference"); continue; }
+            double[] mine = new double[16];
+            mine[0] = states[i].Initialised;
+            for (int a = 0; a < 3; ++a) { mine[1 + a] = states[i].Position[a]; mine[4 + a] = states[i].Velocity[a]; }
+            for (int a = 0; a < 9; ++a) mine[7 + a] = states[i].PositionCovariance[a];
+            for (int k = 0; k < 16; ++k) worst = Math.Max(worst, Math.Abs(mine[k] - r[k]));
+        }
+        Expect(worst <= 1e-12, what + ": largest difference from the C host " + worst.ToString("R", CultureInfo.InvariantCulture) + " > 1e-12");
+        Console.WriteLine(what + ": " + count + " final estimates, largest difference from the C host " +
+                          worst.ToString("R", CultureInfo.InvariantCulture));
+        return worst;
+    }
+
+    static void TrackDirect(int frames, Dictionary<uint, double[]> reference)
+    {
+        RangeMeasurement[] batch = new RangeMeasurement[Scene.RangesPerFrame];
+        double[] truth = new double[Scene.Body * 3];
+        TransceiverState state = TransceiverState.Init();
+        RelativePosition relative = RelativePosition.Init();
+        StepDiagnostics diagnostics = StepDiagnostics.Init();
+        ulong rng = Scene.Seed;
+        double sumSq = 0.0;
+        long samples = 0, allocated = 0;
+        using (Tracker tracker = Scene.MakeTracker())
+        {
+            const int warmUp = 5; // the runtime's first calls through each delegate compile stubs
+            for (int f = 1; f <= frames; ++f)
+            {
+                long before = f > warmUp ? GC.GetAllocatedBytesForCurrentThread() : 0;
+                Scene.Frame(f, ref rng, truth, batch);
+                tracker.PushRanges(batch, batch.Length);
+                tracker.Advance(Scene.FrameTime(f));
+                tracker.GetDiagnostics(ref diagnostics);
+                for (int i = 0; i < Scene.Body; ++i)
+                {
+                    if (!tracker.TryGetState(Scene.BodyId(i / Scene.PerUser, i % Scene.PerUser), ref state)) continue;
+                    if (Scene.FrameTime(f) < 0.5) continue;
+                    for (int a = 0; a < 3; ++a) sumSq += (state.Position[a] - truth[3 * i + a]) * (state.Position[a] - truth[3 * i + a]);
+                    ++samples;
+                }
+                tracker.TryGetRelative(Scene.BodyId(0, 12), Scene.BodyId(1, 12), ref relative);
+                if (f > warmUp) allocated += GC.GetAllocatedBytesForCurrentThread() - before;
+            }
+            double rmsMm = 1000.0 * Math.Sqrt(sumSq / Math.Max(samples, 1));
+            Console.WriteLine("direct: " + frames + " frames, rms_mm " + rmsMm.ToString("F3", CultureInfo.InvariantCulture) +
+                              ", " + diagnostics.TotalUsed + " ranges used, managed bytes allocated per frame after warm-up: " +
+                              (allocated / (double)(frames - warmUp)).ToString("F1", CultureInfo.InvariantCulture));
+            Expect(samples > 0 && rmsMm < 5.0, "direct: the scene is tracked (rms_mm " + rmsMm + ")");
+            Expect(allocated == 0, "direct: the per-frame loop allocated " + allocated + " managed bytes");
+            CompareWithReference(tracker, reference, "direct");
+            CheckFailures(tracker, batch);
+        }
+    }
+
+    static void CheckFailures(Tracker tracker, RangeMeasurement[] batch)
+    {
+        TransceiverState before = TransceiverState.Init(), after = TransceiverState.Init();
+        tracker.TryGetState(Scene.BodyId(0, 0), ref before);
+        double time = tracker.Time;
+        RangeMeasurement[] bad = new RangeMeasurement[2];
+        bad[0] = batch[0];
+        bad[1] = batch[1];
+        bad[1].ToId = 999;
+        try
+        {
+            tracker.PushRanges(bad, 2);
+            Expect(false, "an unknown id must throw");
+        }
+        catch (ComocapException e)
+        {
+            Expect(e.Code == Result.ErrorUnknownId, "unknown id gives ErrorUnknownId, got " + e.Code);
+            Expect(e.Message.Contains("999") && e.Message.Contains("COMOCAP_ERROR_UNKNOWN_ID"), "the message names the code and the id: " + e.Message);
+        }
+        try
+        {
+            tracker.Advance(time - 1.0);
+            Expect(false, "advancing backwards must throw");
+        }
+        catch (ComocapException e)
+        {
+            Expect(e.Code == Result.ErrorTimeBackwards, "backwards advance gives ErrorTimeBackwards, got " + e.Code);
+        }
+        tracker.TryGetState(Scene.BodyId(0, 0), ref after);
+        Expect(tracker.Time == time && after.Position.X == before.Position.X && after.Position.Z == before.Position.Z,
+               "failed calls change nothing");
+        try
+        {
+            Plugin.ParseMethod("kalman");
+            Expect(false, "an unknown method name must throw");
+        }
+        catch (ComocapException e)
+        {
+            Expect(e.Code == Result.ErrorInvalidArgument, "unknown method gives ErrorInvalidArgument");
+        }
+        Expect(Plugin.ParseMethod("ms-comocap") == Method.MsComocap && Plugin.MethodName(Method.EnvOnly) == "env-only", "method names");
+        using (Rig rig = new Rig())
+        {
+            rig.AddUser(1, "a");
+            try
+            {
+                rig.AddUser(1, "b");
+                Expect(false, "a duplicate user must throw");
+            }
+            catch (ComocapException e)
+            {
+                Expect(e.Code == Result.ErrorDuplicateId, "duplicate user gives ErrorDuplicateId, got " + e.Code);
+            }
+            try
+            {
+                new Tracker(rig).Dispose();
+                Expect(false, "a rig without anchors must be refused");
+            }
+            catch (ComocapException e)
+            {
+                Expect(e.Code == Result.ErrorNoEnvironment, "no anchors gives ErrorNoEnvironment, got " + e.Code);
+            }
+        }
+        Tracker gone = Scene.MakeTracker();
+        gone.Dispose();
+        try
+        {
+            gone.Advance(1.0);
+            Expect(false, "a disposed tracker must be refused");
+        }
+        catch (ObjectDisposedException)
+        {
+        }
+        Console.WriteLine("failures: exceptions carry the code and the tracker's message; nothing changed");
+    }
+
+    // A producer thread pushes every frame (retrying when full); the main thread polls.
+    static void TrackThroughInbox(int frames, Dictionary<uint, double[]> reference)
+    {
+        using (Tracker tracker = Scene.MakeTracker())
+        using (Inbox inbox = new Inbox(tracker, 3 * Scene.RangesPerFrame))
+        {
+            int published = 0;
+            long retries = 0;
+            Exception producerError = null;
+            Thread producer = new Thread(() =>
+            {
+                try
+                {
+                    RangeMeasurement[] batch = new RangeMeasurement[Scene.RangesPerFrame];
+                    double[] truth = new double[Scene.Body * 3];
+                    ulong rng = Scene.Seed;
+                    for (int f = 1; f <= frames; ++f)
+                    {
+                        Scene.Frame(f, ref rng, truth, batch);
+                        while (!inbox.TryPush(batch, batch.Length)) { Interlocked.Increment(ref retries); Thread.Sleep(0); }
+                        Volatile.Write(ref published, f);
+                    }
+                }
+                catch (Exception e) { producerError = e; Volatile.Write(ref published, frames); }
+            });
+            producer.Start();
+            int advanced = 0, polls = 0;
+            while (advanced < frames)
+            {
+                int ready = Volatile.Read(ref published); // read before draining: those frames are all queued
+                int refused;
+                inbox.Drain(out refused);
+                Expect(refused == 0, "inbox: the tracker refused " + refused + ": " + inbox.LastError);
+                for (int f = advanced + 1; f <= ready; ++f) tracker.Advance(Scene.FrameTime(f));
+                advanced = Math.Max(advanced, ready);
+                ++polls;
+                if (advanced < frames) Thread.Sleep(1);
+            }
+            producer.Join();
+            Expect(producerError == null, "inbox: producer thread failed: " + producerError);
+            InboxStats stats = InboxStats.Init();
+            inbox.GetStats(ref stats);
+            Expect(stats.Delivered == (ulong)(frames * Scene.RangesPerFrame) && stats.Refused == 0, "inbox: every range delivered");
+            Expect(stats.Dropped == (ulong)(retries * Scene.RangesPerFrame), "inbox: dropped counts the refused pushes");
+            Console.WriteLine("inbox: " + polls + " polls, " + stats.Delivered + " delivered, high water " + stats.HighWater +
+                              " of " + stats.Capacity + ", " + retries + " full-inbox retries");
+            CompareWithReference(tracker, reference, "inbox");
+        }
+    }
+
+    static int Main(string[] args)
+    {
+        if (args.Length != 3)
+        {
+            Console.Error.WriteLine("usage: mono BindingTest.exe REFERENCE_ESTIMATES LAYOUT_FILE FRAMES");
+            return 2;
+        }
+        try
+        {
+            CheckLayout(args[1]);
+            CheckNegotiation();
+            Dictionary<uint, double[]> reference = ReadReference(args[0]);
+            int frames = int.Parse(args[2], CultureInfo.InvariantCulture);
+            TrackDirect(frames, reference);
+            TrackThroughInbox(frames, reference);
+        }
+        catch (Exception e)
+        {
+            Console.Error.WriteLine("FAILED with an exception: " + e);
+            return 1;
+        }
+        if (failures > 0) Console.Error.WriteLine(failures + " checks failed");
+        return failures == 0 ? 0 : 1;
+    }
+}
