@@ -17,7 +17,7 @@ set_property(TARGET comocap_plugin APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_
 install(TARGETS comocap_plugin OPTIONAL LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES include/comocap/comocap_plugin.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/comocap)
 install(DIRECTORY unity/ DESTINATION ${CMAKE_INSTALL_DATADIR}/comocap/unity
-        FILES_MATCHING PATTERN "*.cs" PATTERN "*.config")
+        FILES_MATCHING PATTERN "*.cs" PATTERN "*.config" PATTERN "tests" EXCLUDE)
 
 # The top level adds this directory before it enables testing: enable it here for add_test.
 if(COMOCAP_BUILD_TESTS)

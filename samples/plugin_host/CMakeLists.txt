@@ -20,11 +20,11 @@ if(COMOCAP_BUILD_TESTS)
   add_test(NAME plugin_host_inbox
     COMMAND plugin_host --plugin $<TARGET_FILE:comocap_plugin> --frames 150 --feed inbox
             --out ${out}/estimates_inbox.txt --max-rms-mm 5)
-  set_tests_properties(plugin_host_inbox PROPERTIES LABELS "plugin;sample;tsan")
+  set_tests_properties(plugin_host_inbox PROPERTIES LABELS "plugin;sample;tsan" FIXTURES_SETUP plugin_host_inbox_estimates)
   add_test(NAME plugin_host_inbox_matches_direct
     COMMAND ${CMAKE_COMMAND} -E compare_files ${out}/estimates_direct.txt ${out}/estimates_inbox.txt)
   set_tests_properties(plugin_host_inbox_matches_direct PROPERTIES LABELS "plugin;sample"
-    DEPENDS "plugin_host_direct;plugin_host_inbox" FIXTURES_REQUIRED plugin_host_reference)
+    FIXTURES_REQUIRED "plugin_host_reference;plugin_host_inbox_estimates")
   # Bad input: exit code 2 and a message; a missing plugin: exit code 1.
   set(expect ${CMAKE_SOURCE_DIR}/tests/plugin/expect_exit.cmake)
   add_test(NAME plugin_host_bad_option

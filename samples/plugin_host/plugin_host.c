@@ -173,9 +173,10 @@ static int track_direct(comocap_tracker tracker, int frames, errors* acc) {
 typedef struct producer {
   comocap_plugin_inbox inbox;
   int frames;
-  pthread_mutex_t mutex; /* guards published and error */
+  pthread_mutex_t mutex; /* guards published, error and stop */
   int published;         /* frames whose ranges are all in the inbox */
   comocap_result error;
+  int stop;              /* set by the main thread when it gives up */
   uint64_t full_retries; /* QUEUE_FULL answers retried (the main thread was behind) */
 } producer;
 
@@ -189,6 +190,14 @@ static void pause_briefly(long microseconds) {
 
 /* The network thread: it only ever calls inbox_push_ranges. When the inbox is full it waits and
  * retries, so this sample loses nothing; a live receiver might rather drop the batch. */
+static int should_stop(producer* p) {
+  int stop;
+  pthread_mutex_lock(&p->mutex);
+  stop = p->stop;
+  pthread_mutex_unlock(&p->mutex);
+  return stop;
+}
+
 static void* produce(void* arg) {
   static comocap_range_measurement batch[SCENE_RANGES_PER_FRAME];
   producer* p = (producer*)arg;
@@ -199,6 +208,7 @@ static void* produce(void* arg) {
   for (f = 1; f <= p->frames; ++f) {
     scene_frame(f, &rng, truth, batch);
     while ((r = api->inbox_push_ranges(p->inbox, batch, SCENE_RANGES_PER_FRAME)) == COMOCAP_ERROR_QUEUE_FULL) {
+      if (should_stop(p)) return NULL;
       ++retries;
       pause_briefly(200);
     }
@@ -266,6 +276,9 @@ static int track_inbox(comocap_tracker tracker, int frames, errors* acc) {
     if (status) break;
     if (advanced < frames) pause_briefly(1000); /* the rest of the engine's frame */
   }
+  pthread_mutex_lock(&p.mutex);
+  p.stop = 1; /* a producer waiting for room would otherwise wait for ever */
+  pthread_mutex_unlock(&p.mutex);
   pthread_join(thread, NULL);
   if (status == 0 && !failed(api->inbox_get_stats(inbox, &stats), "inbox_get_stats", NULL)) {
     printf("inbox: %d polls, %llu pushed, %llu delivered, %llu refused, high water %u of %u, "
