@@ -37,6 +37,11 @@ if(COMOCAP_BUILD_TESTS)
   add_test(NAME plugin_host_missing_plugin
     COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;${out}/no-such-plugin.so"
             -DEXIT=1 "-DPATTERN=cannot load .*no-such-plugin.so" -P ${expect})
-  set_tests_properties(plugin_host_bad_option plugin_host_bad_method plugin_host_missing_plugin
+  # A host asking for a table major the plugin does not have is refused, and says so.
+  add_test(NAME plugin_host_refused_major
+    COMMAND ${CMAKE_COMMAND}
+            "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--api-version;2.0"
+            -DEXIT=1 "-DPATTERN=refused table version 2.0 .result -7, COMOCAP_ERROR_VERSION_UNSUPPORTED" -P ${expect})
+  set_tests_properties(plugin_host_bad_option plugin_host_bad_method plugin_host_missing_plugin plugin_host_refused_major
     PROPERTIES LABELS "plugin;sample")
 endif()

@@ -8,7 +8,8 @@
  * binding's test compares with its own run of the same scene.
  *
  *   plugin_host [--plugin PATH] [--frames N] [--method NAME] [--feed direct|inbox]
- *               [--out FILE] [--max-rms-mm X]
+ *               [--out FILE] [--max-rms-mm X] [--api-version MAJOR.MINOR]
+ * (--api-version asks for another table version than the one compiled in, to see a refusal.)
  * Exit codes: 0 ok, 1 failure (including an error bound exceeded), 2 bad input. */
 #define _POSIX_C_SOURCE 200809L
 #include <comocap/comocap_plugin.h>
@@ -36,7 +37,7 @@ static int failed(comocap_result r, const char* what, const char* message) {
 
 /* ---- 1 and 2: load and negotiate --------------------------------------------------------- */
 
-static void* load_plugin(const char* path) {
+static void* load_plugin(const char* path, uint32_t requested_version) {
   comocap_plugin_get_api_fn get_api;
   comocap_result r;
   void* library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
@@ -51,12 +52,12 @@ static void* load_plugin(const char* path) {
     dlclose(library);
     return NULL;
   }
-  r = get_api(COMOCAP_PLUGIN_API_VERSION, &api);
+  r = get_api(requested_version, &api);
   if (COMOCAP_FAILED(r)) {
     /* api is NULL here: comocap_result_to_string is behind the table, so print the code. */
-    fprintf(stderr, "plugin_host: %s refused table version %u.%u (result %d)\n", path,
-            COMOCAP_VERSION_MAJOR(COMOCAP_PLUGIN_API_VERSION),
-            COMOCAP_VERSION_MINOR(COMOCAP_PLUGIN_API_VERSION), (int)r);
+    fprintf(stderr, "plugin_host: %s refused table version %u.%u (result %d%s)\n", path,
+            COMOCAP_VERSION_MAJOR(requested_version), COMOCAP_VERSION_MINOR(requested_version), (int)r,
+            r == COMOCAP_ERROR_VERSION_UNSUPPORTED ? ", COMOCAP_ERROR_VERSION_UNSUPPORTED" : "");
     dlclose(library);
     return NULL;
   }
@@ -340,7 +341,7 @@ static int usage(const char* problem) {
   fprintf(stderr,
           "plugin_host: %s\n"
           "usage: plugin_host [--plugin PATH] [--frames N] [--method NAME] [--feed direct|inbox]\n"
-          "                   [--out FILE] [--max-rms-mm X]\n",
+          "                   [--out FILE] [--max-rms-mm X] [--api-version MAJOR.MINOR]\n",
           problem);
   return kExitBadInput;
 }
@@ -352,6 +353,7 @@ int main(int argc, char** argv) {
   const char* out_path = NULL;
   int frames = 300, i, status;
   double max_rms_mm = 0.0, rms_mm, rel_mm;
+  uint32_t requested_version = COMOCAP_PLUGIN_API_VERSION;
   void* library;
   comocap_method method;
   comocap_tracker tracker = NULL;
@@ -379,6 +381,11 @@ int main(int argc, char** argv) {
       feed = value;
     } else if (strcmp(argv[i], "--out") == 0) {
       out_path = value;
+    } else if (strcmp(argv[i], "--api-version") == 0) {
+      unsigned long major = strtoul(value, &end, 10), minor = 0;
+      if (*end == '.') minor = strtoul(end + 1, &end, 10);
+      if (*end != '\0' || major > 1023 || minor > 1023) return usage("--api-version wants MAJOR.MINOR");
+      requested_version = COMOCAP_MAKE_VERSION(major, minor, 0);
     } else if (strcmp(argv[i], "--max-rms-mm") == 0) {
       max_rms_mm = strtod(value, &end);
       if (*end != '\0' || !(max_rms_mm > 0.0)) return usage("--max-rms-mm wants a positive number");
@@ -388,7 +395,7 @@ int main(int argc, char** argv) {
     ++i;
   }
 
-  library = load_plugin(plugin_path);
+  library = load_plugin(plugin_path, requested_version);
   if (library == NULL) return kExitFailure;
   if (COMOCAP_FAILED(api->method_from_name(method_name, &method))) {
     dlclose(library);
