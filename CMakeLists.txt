@@ -105,6 +105,9 @@ if(TARGET comocap_render)
 endif()
 
 # ---- samples, plugin -------------------------------------------------------------------------
+if(COMOCAP_BUILD_TESTS)
+  enable_testing()  # before the subdirectories, which register their own tests
+endif()
 foreach(sub plugin samples)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
@@ -113,7 +116,6 @@ endforeach()
 
 # ---- tests -----------------------------------------------------------------------------------
 if(COMOCAP_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 

@@ -106,6 +106,9 @@ namespace Comocap
         public double PositionSigma;
     }
 
+    /// <summary>comocap_structure: how comocap, ms-comocap and env-only keep their covariance.</summary>
+    public enum Structure : int { Decoupled = 0, Aggregate = 1 }
+
     [StructLayout(LayoutKind.Sequential)]
     public struct TrackerConfig
     {
@@ -115,6 +118,8 @@ namespace Comocap
                       TimeTolerance, GroupWindow;
         public uint MaxPending;
         public double InitialPositionSigma, InitialVelocitySigma;
+        public Structure Structure;
+        public uint Threads;
 
         /// <summary>COMOCAP_TRACKER_CONFIG_INIT.</summary>
         public static TrackerConfig Defaults()
@@ -126,6 +131,7 @@ namespace Comocap
             c.SelectionFraction = 2.0 / 3.0; c.MaxRange = 100.0; c.TimeTolerance = 0.05;
             c.GroupWindow = 0.0; c.MaxPending = 65536u;
             c.InitialPositionSigma = 0.05; c.InitialVelocitySigma = 0.5;
+            c.Structure = Structure.Decoupled; c.Threads = 0u;
             return c;
         }
     }

@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   FIELD("TrackerConfig", comocap_tracker_config, "MaxPending", max_pending);
   FIELD("TrackerConfig", comocap_tracker_config, "InitialPositionSigma", initial_position_sigma);
   FIELD("TrackerConfig", comocap_tracker_config, "InitialVelocitySigma", initial_velocity_sigma);
+  FIELD("TrackerConfig", comocap_tracker_config, "Structure", structure);
+  FIELD("TrackerConfig", comocap_tracker_config, "Threads", threads);
   SIZE("RangeMeasurement", comocap_range_measurement);
   FIELD("RangeMeasurement", comocap_range_measurement, "Next", next);
   FIELD("RangeMeasurement", comocap_range_measurement, "Time", time);
