@@ -255,14 +255,16 @@ typedef struct comocap_tracker_config {
   comocap_structure structure;   /**< covariance structure of comocap, ms-comocap and env-only */
   uint32_t threads;              /**< worker threads for per-user updates (decoupled); 0 or 1 = none.
                                       Results do not depend on the count. */
+  uint32_t max_reference_users;  /**< ms-comocap, decoupled: per target, inter-user ranges only to
+                                      this many nearest other users (0 = all) */
 } comocap_tracker_config;
 
 /** Defaults: comocap, q = 10, sigma 2 mm, gate 16 (4 sigma), fraction 2/3, max range 100 m,
  *  tolerance 0.05 s, group window 0 (exact), 65536 pending, init sigma 0.05 m / 0.5 m/s,
- *  decoupled structure, no worker threads. */
+ *  decoupled structure, no worker threads, ms-comocap with the 3 nearest reference users. */
 #define COMOCAP_TRACKER_CONFIG_INIT                                                       \
   {COMOCAP_TYPE_TRACKER_CONFIG, NULL, COMOCAP_METHOD_COMOCAP, 10.0, 0.002, 16.0, 2.0 / 3.0, \
-   100.0, 0.05, 0.0, 65536u, 0.05, 0.5, COMOCAP_STRUCTURE_DECOUPLED, 0u}
+   100.0, 0.05, 0.0, 65536u, 0.05, 0.5, COMOCAP_STRUCTURE_DECOUPLED, 0u, 3u}
 
 /** The method's name ("comocap", "ms-comocap", "env-only", "joint"), static. Any thread. */
 COMOCAP_API const char* comocap_method_name(comocap_method method);

@@ -84,6 +84,7 @@ filter::TrackerConfig config_from(const comocap_tracker_config& c) {
   f.initial_velocity_sigma = c.initial_velocity_sigma;
   f.structure = static_cast<filter::Structure>(c.structure);
   f.threads = c.threads;
+  f.max_reference_users = c.max_reference_users;
   return f;
 }
 

@@ -296,6 +296,39 @@ void Tracker::batch_update(UserBlock& b) {
   b.g.setZero();
 }
 
+void Tracker::choose_reference_users() {
+  // ms-comocap: each target keeps the ranges to its nearest max_reference_users users (by the
+  // distance between the users' estimated centres). Close people are where inter-user ranges
+  // matter (contact, occlusion); far ones are tied to the room by the anchors anyway. This bounds
+  // the per-user work of a step, so the cost of a room grows with its users, not their square.
+  const size_t users = blocks_.size();
+  const size_t k = config_.max_reference_users;
+  std::fill(reference_allowed_.begin(), reference_allowed_.end(), 1);
+  if (k == 0 || users <= k + 1) return;
+  for (size_t u = 0; u < users; ++u) {
+    Vec3 c = Vec3::Zero();
+    int n = 0;
+    for (int i = 0; i < user_count_[u]; ++i) {
+      const int b = user_first_[u] + i;
+      if (!initialised_[static_cast<size_t>(b)]) continue;
+      c += x_.segment<3>(6 * b);
+      ++n;
+    }
+    user_centre_[u] = n ? Vec3(c / n) : Vec3::Zero();
+  }
+  for (size_t u = 0; u < users; ++u) {
+    user_distance_.clear();
+    for (size_t v = 0; v < users; ++v) {
+      if (v != u) user_distance_.emplace_back((user_centre_[u] - user_centre_[v]).squaredNorm(), static_cast<int>(v));
+    }
+    std::nth_element(user_distance_.begin(), user_distance_.begin() + static_cast<std::ptrdiff_t>(k - 1),
+                     user_distance_.end());
+    for (size_t j = 0; j < user_distance_.size(); ++j) {
+      reference_allowed_[u * users + static_cast<size_t>(user_distance_[j].second)] = j < k ? 1 : 0;
+    }
+  }
+}
+
 void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end,
                                      double t) {
   const size_t count = r_end - r_begin;
@@ -304,6 +337,8 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
   for (size_t i = f_begin; i < f_end; ++i) accumulate_fix(fixes_[i]);
 
   const bool select = config_.method == Method::MsComocap;
+  if (select) choose_reference_users();
+  const size_t users = blocks_.size();
   candidates_.clear();
   for (size_t i = r_begin; i < r_end; ++i) {
     const QueuedRange& q = ranges_[i];
@@ -328,6 +363,13 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
       if (same_user && side == 1) continue;
       if (!select) {
         accumulate_side(q, side, t);
+        continue;
+      }
+      const Node& far = side == 0 ? nb : na;
+      if (!env_link && !same_user &&
+          !reference_allowed_[static_cast<size_t>(body_[static_cast<size_t>(self.body)].user) * users +
+                              static_cast<size_t>(body_[static_cast<size_t>(far.body)].user)]) {
+        flag |= kDeselected;
         continue;
       }
       Eigen::Matrix<double, 12, 1> h;

@@ -136,6 +136,9 @@ Status Tracker::init_storage() {
       }
     }
     candidates_.reserve(2 * static_cast<size_t>(config_.max_pending));
+    reference_allowed_.assign(users.size() * users.size(), 1);
+    user_distance_.reserve(users.size());
+    user_centre_.assign(users.size(), Vec3::Zero());
     if (config_.threads > 1) pool_ = std::make_unique<WorkerPool>(config_.threads - 1);
   } else {
     P_ = Eigen::MatrixXd::Zero(n, n);

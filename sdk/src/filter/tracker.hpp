@@ -54,6 +54,7 @@ struct TrackerConfig {
   double initial_velocity_sigma = 0.5;
   Structure structure = Structure::Decoupled;
   uint32_t threads = 0;
+  uint32_t max_reference_users = 3;  // ms-comocap, decoupled; 0 = all
   Status validate() const;
 };
 
@@ -168,6 +169,7 @@ class Tracker {
   void accumulate_fix(const QueuedFix& q);
   void batch_update(UserBlock& b);
   void marginalise_references(UserBlock& b);
+  void choose_reference_users();
   Mat3 position_covariance(int body) const;
   Mat3 position_cross_covariance(int a, int b) const;
   Eigen::Index local_offset(int body) const;
@@ -203,6 +205,9 @@ class Tracker {
   std::vector<std::pair<double, uint32_t>> scores_;  // scratch for selection
   std::vector<Candidate> candidates_;                // scratch for decoupled selection
   std::vector<UserBlock> blocks_;                    // decoupled structure only
+  std::vector<unsigned char> reference_allowed_;     // [target x user], ms-comocap's nearest users
+  std::vector<std::pair<double, int>> user_distance_;  // scratch
+  std::vector<Vec3> user_centre_;                    // scratch
   std::unique_ptr<class WorkerPool> pool_;
   // Initialisation: the latest range from each uninitialised body to each node.
   Eigen::MatrixXd init_range_, init_time_;  // [body x node]
