@@ -120,6 +120,7 @@ namespace Comocap
         public double InitialPositionSigma, InitialVelocitySigma;
         public Structure Structure;
         public uint Threads;
+        public uint MaxReferenceUsers;
 
         /// <summary>COMOCAP_TRACKER_CONFIG_INIT.</summary>
         public static TrackerConfig Defaults()
@@ -131,7 +132,7 @@ namespace Comocap
             c.SelectionFraction = 2.0 / 3.0; c.MaxRange = 100.0; c.TimeTolerance = 0.05;
             c.GroupWindow = 0.0; c.MaxPending = 65536u;
             c.InitialPositionSigma = 0.05; c.InitialVelocitySigma = 0.5;
-            c.Structure = Structure.Decoupled; c.Threads = 0u;
+            c.Structure = Structure.Decoupled; c.Threads = 0u; c.MaxReferenceUsers = 3u;
             return c;
         }
     }

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   FIELD("TrackerConfig", comocap_tracker_config, "InitialVelocitySigma", initial_velocity_sigma);
   FIELD("TrackerConfig", comocap_tracker_config, "Structure", structure);
   FIELD("TrackerConfig", comocap_tracker_config, "Threads", threads);
+  FIELD("TrackerConfig", comocap_tracker_config, "MaxReferenceUsers", max_reference_users);
   SIZE("RangeMeasurement", comocap_range_measurement);
   FIELD("RangeMeasurement", comocap_range_measurement, "Next", next);
   FIELD("RangeMeasurement", comocap_range_measurement, "Time", time);
