@@ -156,6 +156,7 @@ void Scenario::reset() {
   ranges_.clear();
   fixes_.clear();
   truth_at(0.0, truth_.data());
+  update_joints(0.0);
 }
 
 void Scenario::truth_at(double t, Vec3* out) const {
