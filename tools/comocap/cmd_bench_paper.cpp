@@ -265,9 +265,10 @@ int run_paper(const PaperArgs& a) {
       "crlb_null_modes counts them. pcrlb: posterior CRLB of the PV model with the tracker's default q, "
       "from the tracker's initial covariance, RMS over scored frames; never singular (prior).";
 
-  const bool multilat = can_multilaterate(layout, false);
+  // Multilateration needs four environment ranges per transceiver; body occlusion takes them away.
+  const bool multilat = can_multilaterate(layout, false) && !a.body_occlusion;
   j["initialisation"] = multilat ? "multilateration by the tracker"
-                                 : "from the truth at t=0 with the tracker's initial sigmas (the layout cannot multilaterate)";
+                                 : "from the truth at t=0 with the tracker's initial sigmas (the layout or body occlusion leaves fewer than four environment ranges)";
   j["occluded_initialisation"] = "from the truth at t=0 with the tracker's initial sigmas (one environment transceiver cannot multilaterate)";
 
   if (!a.plots_dir.empty()) std::filesystem::create_directories(a.plots_dir + "/paper_data");

@@ -99,7 +99,7 @@ struct CapsuleSpec {
   double radius;
 };
 constexpr CapsuleSpec kCapsules[] = {
-    {"Hips", "Spine1", 0.13},          {"Spine1", "Neck1", 0.07},
+    {"Hips", "Spine1", 0.11},          {"Spine1", "Neck1", 0.07},
     {"Neck1", "Head", 0.05},           {"Head", "Head_end", 0.095},
     {"Spine1", "LeftArm", 0.06},       {"Spine1", "RightArm", 0.06},
     {"LeftArm", "LeftForeArm", 0.05},  {"RightArm", "RightForeArm", 0.05},

@@ -7,17 +7,7 @@ namespace comocap::sim {
 
 namespace {
 
-constexpr double kSurfaceMargin = 0.02;  // m: a transceiver this close to a capsule sits on it
-constexpr double kIntoBodyCos = -0.2;    // a link leaving a surface transceiver this steeply inwards is blocked
-
-double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b, Vec3* closest) {
-  const Vec3 ab = b - a;
-  const double len2 = ab.squaredNorm();
-  double t = len2 > 0.0 ? (p - a).dot(ab) / len2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  *closest = a + t * ab;
-  return (p - *closest).norm();
-}
+constexpr double kSurfaceTrim = 0.03;  // m of each link's ends not tested (the transceiver's own surface)
 
 }  // namespace
 
@@ -170,25 +160,20 @@ void Scenario::update_joints(double t) {
 }
 
 bool Scenario::blocked(const Vec3& a, const Vec3& b) const {
+  // The transceivers sit on the body surface, so the first and last few centimetres of a link
+  // are left out: a link along the surface or away from it is free, one that heads into the
+  // body it sits on (or crosses any other body part) is blocked.
   const Vec3 d = b - a;
   const double len = d.norm();
-  if (len <= 0.0) return false;
+  if (len <= 2.0 * kSurfaceTrim) return false;
+  const Vec3 step = d * (kSurfaceTrim / len);
+  const Vec3 a_in = a + step, b_in = b - step;
   for (size_t u = 0; u < motion_.users.size(); ++u) {
     const auto& J = joints_[u];
     for (const Capsule& c : motion_.users[u].capsules) {
-      const Vec3& A = J[static_cast<size_t>(c.joint_a)];
-      const Vec3& B = J[static_cast<size_t>(c.joint_b)];
-      Vec3 ca, cb;
-      const double da = point_segment_distance(a, A, B, &ca);
-      const double db = point_segment_distance(b, A, B, &cb);
-      const bool a_on = da < c.radius + kSurfaceMargin, b_on = db < c.radius + kSurfaceMargin;
-      if (a_on || b_on) {
-        // A transceiver on this body part: blocked only when the link heads into the body.
-        if (a_on && da > 1e-9 && d.dot(a - ca) < kIntoBodyCos * len * da) return true;
-        if (b_on && db > 1e-9 && (-d).dot(b - cb) < kIntoBodyCos * len * db) return true;
-        continue;
+      if (segment_distance(a_in, b_in, J[static_cast<size_t>(c.joint_a)], J[static_cast<size_t>(c.joint_b)]) < c.radius) {
+        return true;
       }
-      if (segment_distance(a, b, A, B) < c.radius) return true;
     }
   }
   return false;
