@@ -1,0 +1,66 @@
+// A running scenario does not allocate: every per-cycle buffer is reserved at creation.
+// This binary replaces the global operator new to count allocations.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "sim/motion.hpp"
+#include "sim/scenario.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace comocap::sim {
+namespace {
+
+void expect_no_allocation(const ScenarioOptions& options) {
+  MotionSet m;
+  ASSERT_TRUE(motion_from_bvh_pair(COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/18_01.bvh",
+                                   COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/19_01.bvh", kCmuUnitM,
+                                   default_placement(), &m)
+                  .is_ok());
+  ASSERT_TRUE(align_pair(&m, "right_wrist", 0.12).is_ok());
+  Layout l;
+  ASSERT_TRUE(make_layout("room4", &l).is_ok());
+  std::unique_ptr<Scenario> s;
+  const long at_start = g_allocations.load();
+  ASSERT_TRUE(Scenario::create(m, l, options, &s).is_ok());
+  EXPECT_GT(g_allocations.load(), at_start);  // the counter sees the set-up's allocations
+  ASSERT_TRUE(s->step());  // the first cycle may touch lazily created state
+  const long before = g_allocations.load();
+  size_t ranges = 0;
+  while (s->step()) ranges += s->ranges().size();
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(ranges, 0u);
+}
+
+TEST(ScenarioAllocation, AllPairsWithEverything) {
+  ScenarioOptions o;
+  o.headset = true;
+  o.geometric_occlusion = true;
+  o.nlos_probability = 0.1;
+  o.dropout_probability = 0.1;
+  expect_no_allocation(o);
+}
+
+TEST(ScenarioAllocation, Broadcast) {
+  ScenarioOptions o;
+  o.timing = Timing::Broadcast;
+  o.headset = true;
+  o.paper_occlusion = true;
+  expect_no_allocation(o);
+}
+
+}  // namespace
+}  // namespace comocap::sim
