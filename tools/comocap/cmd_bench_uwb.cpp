@@ -51,6 +51,7 @@ struct UwbArgs {
   double calibration_s = 10.0;
   double q = 0.0;  // 0 = the tracker's default
   double height_sigma = 0.1;  // m, the floor-plane prior
+  double online_tau_s = 0.0;  // > 0: also estimate link biases online with this time constant
 };
 
 struct Epoch {
@@ -245,6 +246,42 @@ bool solve_ls(const double* ranges, int tag, double z0, double sigma, Eigen::Vec
   return p.allFinite();
 }
 
+// Online link bias: the part of each tag's range residuals (against the EKF's own estimate) that no
+// shift of the tag can explain, i.e. e - H (H^T H)^-1 H^T e with H the line-of-sight rows, is
+// folded into a slowly moving per-link bias. A common offset of all links, the main NLOS effect,
+// is almost orthogonal to H for a tag inside the anchor ring, so it is seen; a position error is
+// not mistaken for a bias.
+void update_online_bias(const filter::Tracker& tracker, const double* r, double alpha, double* bias) {
+  for (int k = 0; k < kTags; ++k) {
+    filter::TransceiverEstimate est;
+    tracker.estimate(100 + static_cast<uint32_t>(k), &est);
+    if (!est.initialised) continue;
+    Eigen::Matrix<double, kAnchors, 3> H;
+    Eigen::Matrix<double, kAnchors, 1> res;
+    int n = 0;
+    int idx[kAnchors];
+    for (int a = 0; a < kAnchors; ++a) {
+      const double ra = r[a * kTags + k];
+      if (!std::isfinite(ra)) continue;
+      const Vec3 d = est.position - kAnchorPos[a];
+      const double len = d.norm();
+      if (len < 1e-6) continue;
+      H.row(n) = (d / len).transpose();
+      res(n) = ra - bias[a * kTags + k] - len;
+      idx[n++] = a;
+    }
+    if (n < 5) continue;
+    const auto Hn = H.topRows(n);
+    const Mat3 HtH = Hn.transpose() * Hn + 1e-9 * Mat3::Identity();
+    const Vec3 shift = HtH.ldlt().solve(Hn.transpose() * res.head(n));
+    const Eigen::VectorXd unexplained = res.head(n) - Hn * shift;
+    for (int i = 0; i < n; ++i) {
+      const double e = std::clamp(unexplained(i), -0.9, 0.9);  // an outlier moves it a little only
+      bias[idx[i] * kTags + k] += alpha * e;
+    }
+  }
+}
+
 struct Score {
   double sq_h = 0, sq_3 = 0;
   long n = 0;
@@ -355,6 +392,8 @@ int run_uwb(const UwbArgs& args) {
     if (Status s = make_tracker(filter::Method::EnvOnly, &plain); !s) return fail(s);
     if (Status s = make_tracker(filter::Method::Comocap, &rigid); !s) return fail(s);
     double next_height_fix = -1.0;
+    double online_plain[kAnchors * kTags] = {}, online_rigid[kAnchors * kTags] = {};
+    double last_t = epochs.front().t;
     bool started = false;
     Eigen::Vector2d ls_prev[kTags];
     for (int k = 0; k < kTags; ++k) ls_prev[k] = Eigen::Vector2d(0, 0);
@@ -390,9 +429,10 @@ int run_uwb(const UwbArgs& args) {
           m.time = e.t - t_start;
           m.from = 100 + static_cast<uint32_t>(k);
           m.to = 1000 + static_cast<uint32_t>(a);
-          m.range = std::max(0.0, r[a * kTags + k]);
           m.sigma = sigma;
+          m.range = std::max(0.0, r[a * kTags + k] - online_plain[a * kTags + k]);
           plain->push_range(m);
+          m.range = std::max(0.0, r[a * kTags + k] - online_rigid[a * kTags + k]);
           rigid->push_range(m);
         }
       // The tags' known distances: intra-user ranges, 5 mm (the survey's precision).
@@ -426,6 +466,12 @@ int run_uwb(const UwbArgs& args) {
       }
       plain->advance(e.t - t_start);
       rigid->advance(e.t - t_start);
+      if (args.online_tau_s > 0.0) {
+        const double alpha = std::min(1.0, (e.t - last_t) / args.online_tau_s);
+        update_online_bias(*plain, r, alpha, online_plain);
+        update_online_bias(*rigid, r, alpha, online_rigid);
+      }
+      last_t = e.t;
       if (e.t <= t_cal) continue;
       Vec3 tags[kTags];
       if (!truth_tags(poses, e.t, xyzw, tags)) continue;
@@ -464,7 +510,10 @@ int run_uwb(const UwbArgs& args) {
   for (size_t c = 0; c < conventions.size(); ++c) check[conventions[c].name()] = residual[c];
   j["quaternion_check_median_abs_residual_m"] = check;
   j["rms_kind"] = "ls_rms_m, ekf_rms_m, ekf_rigid_rms_m: horizontal (x, y) RMS over the three tags and every epoch after the calibration segment; *_3d_m: 3-D RMS";
-  j["bias_handling"] = "per-link constant bias from a calibration segment (median of range minus true distance over the first calibration_s seconds, not scored), subtracted from every range";
+  j["bias_handling"] = args.online_tau_s > 0
+      ? "per-link bias from a calibration segment (median of range minus true distance over the first calibration_s seconds, not scored), subtracted from every range; the EKFs also estimate a per-link bias online (the residual part no tag shift explains, time constant online_bias_s); least squares uses the calibration only"
+      : "per-link constant bias from a calibration segment (median of range minus true distance over the first calibration_s seconds, not scored), subtracted from every range";
+  j["online_bias_s"] = args.online_tau_s;
   j["outlier_handling"] = "gated: EKF innovation gate NIS 16 (4 sigma); least squares drops ranges with a residual over 3 sigma and solves again";
   j["height_handling"] = "anchors are coplanar (z about 1.044 m): least squares solves x, y at the anchors' mean height; the EKF estimates 3-D";
   j["calibration_s"] = args.calibration_s;
@@ -530,6 +579,7 @@ const comocap::tool::Register kBenchUwb(
       sub.add_option("--ranges", a->ranges, "UWB CSV (default: the shipped LIAS-CUHKSZ mid run)");
       sub.add_option("--truth", a->truth, "motion-capture CSV for the same run");
       sub.add_option("--calibration-s", a->calibration_s, "seconds at the start used to estimate link biases");
+      sub.add_option("--online-bias-s", a->online_tau_s, "also estimate link biases online, time constant (s); 0 = off");
       sub.add_option("--height-sigma", a->height_sigma, "sigma of the floor-plane height prior (m)");
       sub.add_option("--q", a->q, "process noise q (m^2/s^3); default: the tracker's default");
       sub.add_option("--plots", a->plots_dir, "write PNG figures (gnuplot) into this directory");
