@@ -1,6 +1,8 @@
 // The bench commands refuse bad input with exit code 2 and a message naming the file and line.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -66,6 +68,45 @@ TEST_F(Cli, BadCsvPlacementAndLayoutExitWithCode2) {
   r = run("bench uwb" + json() + " --ranges " + kData + "traj_good.csv");
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("traj_good.csv:1:"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, PaperFromCsvWritesEveryKey) {
+  const std::string out = ::testing::TempDir() + "/comocap_cli_paper.json";
+  const ToolRun r = run("bench paper --json " + out + " --trajectories " + kData + "traj_good.csv --wrists hand --seed 5");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* k : {"alignment_shift_m", "frames", "rate_hz", "env_layout", "noise_mm", "seed", "crlb_rms_mm",
+                        "pcrlb_rms_mm", "crlb_null_modes", "initialisation"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_EQ(j["frames"].get<int>(), 121);
+  EXPECT_EQ(j["seed"].get<int>(), 5);
+  EXPECT_EQ(j["alignment_shift_m"].get<double>(), 0.0);
+  for (const char* m : {"comocap", "ms-comocap", "env-only", "joint"}) {
+    const auto& jm = j["methods"][m];
+    for (const char* k : {"rms_mm", "shape_rms_mm", "wrist_rms_mm", "rel_wrist_rms_mm_near", "measurements_per_cycle",
+                          "nees_mean", "occluded_rms_mm", "occluded_shape_rms_mm", "occluded_rel_wrist_rms_mm_near",
+                          "occluded_nees_mean", "occluded_flagged", "headset_occluded_rms_mm",
+                          "headset_occluded_shape_rms_mm", "headset_occluded_rel_wrist_rms_mm_near"}) {
+      EXPECT_TRUE(jm.contains(k)) << m << "." << k;
+    }
+    EXPECT_LT(jm["rms_mm"].get<double>(), 10.0) << m;
+  }
+}
+
+TEST_F(Cli, UwbDefaultRun) {
+  const std::string out = ::testing::TempDir() + "/comocap_cli_uwb.json";
+  const ToolRun r = run("bench uwb --json " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* k : {"ls_rms_m", "ekf_rms_m", "ekf_rigid_rms_m", "ls_rms_3d_m", "bias_handling", "outlier_handling",
+                        "quaternion_convention", "rms_kind"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_LT(j["ls_rms_m"].get<double>(), 0.2);
+  EXPECT_LT(j["ekf_rigid_rms_m"].get<double>(), j["ls_rms_m"].get<double>());
 }
 
 }  // namespace
