@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 namespace comocap::sim {
@@ -145,6 +148,28 @@ TEST(Bvh, GarbageTextNeverCrashes) {
     EXPECT_FALSE(s.is_ok()) << text;
     EXPECT_EQ(s.message().rfind("mem:", 0), 0u) << s.message();
   }
+}
+
+// The fuzz corpus (seeds and inputs the fuzzer found interesting) replayed: no crash, and every
+// refusal names its origin.
+TEST(Bvh, FuzzCorpusReplays) {
+  const std::filesystem::path dir = COMOCAP_TEST_DATA_DIR "/../fuzz/corpus/bvh";
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    std::ifstream in(entry.path(), std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    BvhClip clip;
+    const Status s = parse_bvh(ss.str(), "corpus", 1.0, &clip);
+    if (s.is_ok()) {
+      std::vector<Eigen::Vector3d> p;
+      if (clip.frames > 0) clip.world_positions(clip.frames - 1, &p);
+    } else {
+      EXPECT_EQ(s.message().rfind("corpus", 0), 0u) << s.message();
+    }
+    ++n;
+  }
+  EXPECT_GT(n, 5);
 }
 
 }  // namespace

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
 namespace comocap::sim {
 namespace {
 
@@ -96,6 +100,23 @@ INSTANTIATE_TEST_SUITE_P(
                       CsvCase{"traj_missing_sample.csv", COMOCAP_ERROR_PARSE, ":", "without a sample of bob/hand at t=0.5"},
                       CsvCase{"traj_fields.csv", COMOCAP_ERROR_PARSE, ":9:", "found 7"},
                       CsvCase{"traj_duplicate.csv", COMOCAP_ERROR_PARSE, ":14:", "first at line 6"}));
+
+TEST(Motion, FuzzCorpusReplays) {
+  const std::filesystem::path dir = COMOCAP_TEST_DATA_DIR "/../fuzz/corpus/sim_csv";
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    std::ifstream in(entry.path(), std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    MotionSet m;
+    const Status s = parse_trajectory_csv(ss.str(), "corpus", &m);
+    if (!s.is_ok()) {
+      EXPECT_EQ(s.message().rfind("corpus", 0), 0u) << s.message();
+    }
+    ++n;
+  }
+  EXPECT_GT(n, 5);
+}
 
 }  // namespace
 }  // namespace comocap::sim
