@@ -41,6 +41,11 @@ target_compile_options(comocap_warnings INTERFACE
 if(COMOCAP_ARCH)
   add_compile_options(-march=${COMOCAP_ARCH})
 endif()
+if(COMOCAP_FUZZ)
+  # Coverage feedback from inside the library too, not only from the fuzz entry points.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(COMOCAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -22,7 +22,9 @@ struct ToolRun {
 };
 
 ToolRun run(const std::string& args) {
-  const std::string err_path = ::testing::TempDir() + "/comocap_cli_err.txt";
+  // One file per test: CTest runs the tests of this file in parallel processes.
+  const std::string err_path = ::testing::TempDir() + "/comocap_cli_err_" +
+                               ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt";
   const std::string cmd = kTool + " " + args + " > /dev/null 2> " + err_path;
   const int status = std::system(cmd.c_str());
   std::ifstream in(err_path);
@@ -36,7 +38,10 @@ class Cli : public ::testing::Test {
   void SetUp() override {
     if (!std::ifstream(kTool).good()) GTEST_SKIP() << "build the comocap_tool target first";
   }
-  std::string json() const { return " --json " + ::testing::TempDir() + "/comocap_cli.json"; }
+  std::string json() const {
+    return " --json " + ::testing::TempDir() + "/comocap_cli_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".json";
+  }
 };
 
 TEST_F(Cli, BadBvhFilesExitWithCode2) {
