@@ -27,6 +27,7 @@ namespace comocap::filter {
 
 namespace {
 constexpr unsigned char kUsed = 1, kGated = 2, kDeselected = 4, kDeferred = 8;
+constexpr double kInterWeight = 0.7;
 }
 
 bool Tracker::linearise_side(const QueuedRange& q, int side, double t_step,
@@ -104,9 +105,11 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
   const Node& far_end = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
   const bool inter = far_end.body >= 0 && same < 0;
   // An inter-user range updates both users' filters, which then share its noise without knowing
-  // it; each side takes half its information (twice its variance), the split that covariance
-  // intersection gives for two equal halves, so that the pair never counts it twice.
-  const double w = inter ? 0.5 / r : 1.0 / r;
+  // it (their later cross-correlation is not kept). Each side takes a share kInterWeight of its
+  // information: 0.5 would never count it twice (the split covariance intersection gives for two
+  // equal halves); 0.7 keeps the NEES inside its 95 % bounds on the consistency tests and the
+  // accuracy within 5 % of the joint EKF on the paper scene (docs/filter.md has both figures).
+  const double w = inter ? kInterWeight / r : 1.0 / r;
   b.info.block<6, 6>(la, la).noalias() += (w * h.head<6>()) * h.head<6>().transpose();
   b.g.segment<6>(la) += (w * y) * h.head<6>();
   const Node& other = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
@@ -376,11 +379,15 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
       int bs = -1, bo = -1;
       double y = 0.0, r = 0.0, hph = 0.0;
       const double score = linearise_side(q, side, t, &h, &bs, &bo, &y, &r, &hph) ? hph / r : -1.0;
-      candidates_.push_back({body_[static_cast<size_t>(self.body)].user, score, static_cast<uint32_t>(i), side});
+      const int kind = env_link ? 0 : (same_user ? 1 : 2);
+      candidates_.push_back({body_[static_cast<size_t>(self.body)].user * 3 + kind, score, static_cast<uint32_t>(i), side});
     }
   }
   if (select && !candidates_.empty()) {
-    // Per user, the top fraction by H P H^T / R (paper 3.3, the diagonal of S ./ R).
+    // Per user and per kind of range (environment, intra-user, inter-user), the top fraction by
+    // H P H^T / R (paper 3.3, the diagonal of S ./ R). Ranking within a kind keeps the balance
+    // between the anchoring ranges and the body ones: ranked all together, the ranges between two
+    // uncertain ends always win and the anchors that fix the room frame are the ones dropped.
     std::sort(candidates_.begin(), candidates_.end(), [](const Candidate& l, const Candidate& r) {
       if (l.user != r.user) return l.user < r.user;
       if (l.score != r.score) return l.score > r.score;

@@ -153,7 +153,7 @@ class Tracker {
   };
   // One candidate side of a range for a user in the decoupled step.
   struct Candidate {
-    int user;
+    int user;        // user * 3 + kind (0 environment, 1 intra-user, 2 inter-user)
     double score;
     uint32_t index;  // into ranges_
     int side;        // 0: the 'from' end is the user's, 1: the 'to' end
