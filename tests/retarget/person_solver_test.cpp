@@ -1,0 +1,174 @@
+// The person solver against the CMU BVH: known poses recovered joint by joint, calibration of the
+// body from a short window, missing and uncertain transceivers, and no allocation per frame.
+#include "retarget/person_solver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "retarget/bvh_reference.hpp"
+#include "sim/bvh.hpp"
+
+// Counts heap allocations, to check that a running frame allocates nothing.
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace comocap::retarget {
+namespace {
+
+const std::string kMocap = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/mocap/cmu/";
+
+struct Fixture {
+  sim::BvhClip clip;
+  BvhReference ref;
+  std::vector<Site> sites = default_sites();
+  explicit Fixture(const char* file) {
+    Status st = sim::load_bvh(kMocap + file, sim::kCmuUnitM, &clip);
+    EXPECT_TRUE(st) << st.message();
+    st = BvhReference::create(clip, &ref);
+    EXPECT_TRUE(st) << st.message();
+  }
+  std::vector<Observation> observe(int frame, double sigma = 0.001) {
+    std::vector<Vec3> p;
+    ref.site_positions(frame, sites, &p);
+    std::vector<Observation> obs(sites.size());
+    for (size_t i = 0; i < sites.size(); ++i) {
+      obs[i].position = p[i];
+      obs[i].covariance = Mat3::Identity() * sigma * sigma;
+      obs[i].valid = true;
+    }
+    return obs;
+  }
+  // Mean error over the 17 standard joints at one frame.
+  double mpjpe(const PersonSolver& s, int frame) {
+    std::array<Vec3, kJointCount> truth;
+    ref.joint_positions(frame, &truth);
+    double sum = 0;
+    int n = 0;
+    for (int j = 0; j < kJointCount; ++j)
+      if (is_mpjpe_joint(j)) { sum += (s.world().position[j] - truth[j]).norm(); ++n; }
+    return sum / n;
+  }
+  // Calibrates on the first second (every 4th frame, frame 0 is the T-pose).
+  Status calibrate(PersonSolver* solver) {
+    std::vector<Observation> window;
+    int n = 0;
+    for (int f = 0; f < 120; f += 4, ++n) {
+      const auto o = observe(f);
+      window.insert(window.end(), o.begin(), o.end());
+    }
+    return solver->calibrate(window, n);
+  }
+};
+
+double bone_length(const Shape& s, int j) { return s.bone[j].norm(); }
+
+TEST(PersonSolver, ExactBodyRecoversBvhPosesJointByJoint) {
+  Fixture fx("18_01.bvh");
+  PersonSolver solver(fx.sites);
+  solver.set_calibration(fx.ref.rest_shape(), fx.sites);
+  double sum = 0;
+  for (int f = 1; f < fx.clip.frames; ++f) {
+    const auto obs = fx.observe(f);
+    ASSERT_TRUE(solver.solve(obs.data()));
+    sum += fx.mpjpe(solver, f);
+  }
+  EXPECT_LT(sum / (fx.clip.frames - 1), 0.006);
+  // A known pose (frame 124, the handshake) joint by joint: the instrumented joints within 5 mm.
+  std::array<Vec3, kJointCount> truth;
+  fx.ref.joint_positions(fx.clip.frames - 1, &truth);
+  for (int j : {kLeftUpperArm, kLeftLowerArm, kLeftHand, kRightUpperArm, kRightLowerArm, kRightHand, kLeftLowerLeg,
+                kLeftFoot, kRightLowerLeg, kRightFoot})
+    EXPECT_LT((solver.world().position[j] - truth[j]).norm(), 0.005) << joint_info(j).name;
+}
+
+TEST(PersonSolver, CalibratedBodyTracksBothSubjects) {
+  for (const char* file : {"18_01.bvh", "19_01.bvh"}) {
+    Fixture fx(file);
+    PersonSolver solver(fx.sites);
+    ASSERT_TRUE(fx.calibrate(&solver));
+    // Limb lengths from calibration within 1.5 cm of the clip's own.
+    const Shape truth = fx.ref.rest_shape();
+    for (int j : {kLeftLowerArm, kLeftHand, kRightLowerArm, kRightHand, kLeftLowerLeg, kLeftFoot, kRightLowerLeg, kRightFoot})
+      EXPECT_NEAR(bone_length(solver.shape(), j), bone_length(truth, j), 0.015) << file << " " << joint_info(j).name;
+    solver.set_pose(solver.pose());
+    double sum = 0;
+    int frames = 0;
+    std::array<Vec3, kJointCount> joints;
+    for (int f = 1; f < fx.clip.frames; ++f) {
+      const auto obs = fx.observe(f);
+      ASSERT_TRUE(solver.solve(obs.data()));
+      sum += fx.mpjpe(solver, f);
+      ++frames;
+      fx.ref.joint_positions(f, &joints);
+      // Wrists and ankles carry transceivers at their centres: within 1 cm every frame.
+      for (int j : {kLeftHand, kRightHand, kLeftFoot, kRightFoot})
+        ASSERT_LT((solver.world().position[j] - joints[j]).norm(), 0.01) << file << " frame " << f << " " << joint_info(j).name;
+    }
+    EXPECT_LT(sum / frames, 0.015) << file;
+  }
+}
+
+TEST(PersonSolver, MissingAndUncertainTransceiversKeepThePosePlausible) {
+  Fixture fx("18_01.bvh");
+  PersonSolver solver(fx.sites);
+  solver.set_calibration(fx.ref.rest_shape(), fx.sites);
+  const int wrist = site_index(fx.sites, "left_wrist"), knee = site_index(fx.sites, "right_knee");
+  ASSERT_GE(wrist, 0);
+  ASSERT_GE(knee, 0);
+  std::array<Vec3, kJointCount> truth;
+  for (int f = 1; f < fx.clip.frames; ++f) {
+    auto obs = fx.observe(f);
+    if (f > 100 && f < 160) obs[wrist].valid = false;                     // occluded / dropped
+    if (f > 100 && f < 160) obs[knee].covariance = Mat3::Identity() * 4;  // 2 m sigma: useless
+    ASSERT_TRUE(solver.solve(obs.data()));
+    EXPECT_EQ(solver.observed_sites(), (f > 100 && f < 160) ? 11 : 13);
+    ASSERT_TRUE(solver.world().position[kLeftHand].allFinite());
+    fx.ref.joint_positions(f, &truth);
+    // Other joints stay accurate; the unobserved hand and knee stay near where they were.
+    EXPECT_LT((solver.world().position[kRightHand] - truth[kRightHand]).norm(), 0.01) << f;
+    EXPECT_LT((solver.world().position[kLeftHand] - truth[kLeftHand]).norm(), 0.15) << f;
+    EXPECT_LT((solver.world().position[kRightLowerLeg] - truth[kRightLowerLeg]).norm(), 0.10) << f;
+  }
+  // Bone lengths are held by construction.
+  WorldPose w = solver.world();
+  EXPECT_NEAR((w.position[kLeftHand] - w.position[kLeftLowerArm]).norm(), bone_length(solver.shape(), kLeftHand), 1e-9);
+}
+
+TEST(PersonSolver, NoAllocationPerFrame) {
+  Fixture fx("18_01.bvh");
+  PersonSolver solver(fx.sites);
+  ASSERT_TRUE(fx.calibrate(&solver));
+  std::vector<std::vector<Observation>> frames;
+  for (int f = 1; f < 200; ++f) frames.push_back(fx.observe(f));
+  const long before = g_allocations.load();
+  for (const auto& obs : frames) ASSERT_TRUE(solver.solve(obs.data()));  // includes refinement
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(PersonSolver, BadCallsAreRefused) {
+  Fixture fx("18_01.bvh");
+  PersonSolver solver(fx.sites);
+  const auto obs = fx.observe(1);
+  EXPECT_EQ(solver.solve(obs.data()).code(), COMOCAP_ERROR_NOT_CALIBRATED);
+  EXPECT_EQ(solver.calibrate(obs, 2).code(), COMOCAP_ERROR_INVALID_ARGUMENT);  // 13 observations for 2 frames
+  std::vector<Observation> none(fx.sites.size());  // nothing observed: no size
+  EXPECT_EQ(solver.calibrate(none, 1).code(), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_FALSE(solver.calibrated());
+  SolverConfig bad;
+  bad.smooth_sigma = -1;
+  PersonSolver bad_solver(fx.sites, bad);
+  EXPECT_EQ(bad_solver.calibrate(obs, 1).code(), COMOCAP_ERROR_CONFIG_INVALID);
+}
+
+}  // namespace
+}  // namespace comocap::retarget
+
