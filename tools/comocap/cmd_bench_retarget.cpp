@@ -2,15 +2,22 @@
 //
 //   comocap bench retarget --json FILE [--avatar FILE [--bone-map FILE]]... [--runs N]
 //
-// Two people (CMU subjects 18 and 19, aligned so their right hands meet: see docs/retargeting.md)
-// wear the 13 default transceiver sites. For each input ("truth": the sites' true positions; the
-// filter run needs the simulator, see the report) it calibrates each person on the first 0.5 s,
-// solves every frame and poses every avatar on both people, and prints:
-//   mpjpe_mm          mean per-joint position error of the solved skeletons (21 joints) vs the BVH;
+// The paper issue's default scenario: CMU subjects 18 and 19 (sim::motion_from_bvh_pair, frame 0
+// skipped), aligned so their right wrists come to 0.12 m (sim::align_pair), wearing the
+// simulator's 13 transceivers (sim::default_placement), four room transceivers (room4), 2 mm range
+// noise at 120 Hz, tracked by the `comocap` filter. Two inputs to the retargeting:
+//   filter - the filter's estimates and covariances;
+//   truth  - the transceivers' true positions (1 mm sigma), so solver error and filter error can
+//            be told apart.
+// For each, every person is calibrated on the window [0.5 s, 1.5 s) and then solved frame by frame
+// from 0.5 s, every avatar posed on both people, and it reports:
+//   mpjpe_mm          mean per-joint position error of the solved skeletons against the BVH's own
+//                     joints over the 17 standard joints (all 21: mpjpe_all21_mm), frames >= 0.5 s;
 //   contact_error_mm  per avatar: at the handshake frames (tracked right-hand distance below the
-//                     contact distance), |avatars' right-hand distance - tracked distance|, mean;
-//   solve_us_median   per avatar per frame (person solve + avatar pose + skinning), median of runs;
-// and, as a baseline in the same run, the time of rotation transfer alone (no IK).
+//                     contact distance, 0.20 m), mean |avatars' right-hand distance - tracked|;
+//   solve_us_median   per avatar per frame (person solve + avatar pose + contact + skinning, with
+//                     one avatar per person), median over frames, median of --runs runs; and the
+//                     baseline in the same run: rotation transfer alone (no person IK).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,9 +30,12 @@
 
 #include "avatar/gltf_import.hpp"
 #include "command.hpp"
+#include "filter/tracker.hpp"
 #include "retarget/bvh_reference.hpp"
 #include "retarget/room.hpp"
-#include "sim/bvh.hpp"
+#include "sim/motion.hpp"
+#include "sim/placement.hpp"
+#include "sim/scenario.hpp"
 
 namespace comocap::tool {
 namespace {
@@ -37,6 +47,18 @@ struct AvatarArg {
   std::string path, bone_map;
 };
 
+struct Args {
+  std::string json;
+  std::vector<AvatarArg> avatars;
+  int runs = 3;
+  std::string mocap_dir = std::string(COMOCAP_SOURCE_DIR) + "/samples/data/mocap/cmu";
+  std::string env = "room4";
+  std::string placement;  // JSON placement file; empty: the simulator's default
+  double noise_mm = 2.0, contact_m = 0.12;
+  uint64_t seed = 1;
+  bool quiet = false;
+};
+
 double median(std::vector<double> v) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
@@ -44,242 +66,298 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-struct Person {
-  sim::BvhClip clip;
-  retarget::BvhReference ref;
-  Eigen::Vector3d shift = Eigen::Vector3d::Zero();  // alignment applied to this person
+int fail(const Status& s, int code) {
+  std::fprintf(stderr, "comocap bench retarget: %s\n", s.message().c_str());
+  return code;
+}
+
+constexpr double kSettleS = 0.5, kCalibrationEndS = 1.5;
+constexpr int kCalibrationStep = 4;
+
+// Per input: frames x users x sites observations.
+using Observations = std::vector<retarget::Observation>;
+
+struct Result {
+  double mpjpe_mm = 0, mpjpe_all_mm = 0, mpjpe_max_mm = 0;
+  std::array<double, kJointCount> per_joint_mm{};
+  std::vector<double> contact_mm, contact_max_mm, contact_no_ik_mm;
+  int contact_frames = 0;
+  double solve_us = 0, baseline_us = 0;
 };
 
-// Alignment of the two separately captured actors (PROVENANCE.md: about 0.25-0.3 m off along the
-// approach axis): person B is moved along the horizontal line between the two right wrists at
-// their closest frame, so that their closest distance becomes kHandshakeGap (two hands clasped:
-// the wrist joints sit about a palm's width apart).
-constexpr double kHandshakeGap = 0.09;
+struct Setup {
+  const sim::MotionSet* motion;
+  std::vector<retarget::Site> sites;
+  std::vector<std::array<int, kJointCount>> joint_column;  // per user: canonical joint -> motion joint
+  std::vector<avatar::Model>* models;
+  int frames;
+};
 
-Status align(Person* a, Person* b) {
-  std::array<Vec3, kJointCount> ja, jb;
-  double best = 1e9;
-  int best_frame = 1;
-  for (int f = 1; f < std::min(a->clip.frames, b->clip.frames); ++f) {
-    a->ref.joint_positions(f, &ja);
-    b->ref.joint_positions(f, &jb);
-    const double d = (ja[retarget::kRightHand] - jb[retarget::kRightHand]).norm();
-    if (d < best) { best = d; best_frame = f; }
+// One pass over the frames with one avatar file (or all, for accuracy).
+Status run(const Setup& s, const Observations& obs, const std::vector<size_t>& model_set, bool people_ik, bool contacts_on,
+           Result* out) {
+  const size_t S = s.sites.size();
+  retarget::Room room;
+  retarget::ContactConfig cc;
+  cc.enabled = contacts_on;
+  room.set_contact_config(cc);
+  for (int u = 0; u < 2; ++u) room.add_person(s.sites);
+  for (size_t m : model_set)
+    for (int u = 0; u < 2; ++u) {
+      std::unique_ptr<retarget::AvatarRetargeter> r;
+      COMOCAP_RETURN_IF_ERROR(retarget::AvatarRetargeter::create((*s.models)[m], &r));
+      room.add_avatar(u, std::move(r));
+    }
+  const auto& times = s.motion->times;
+  int first = 0;
+  while (first < s.frames && times[first] < kSettleS - 1e-9) ++first;
+  for (int u = 0; u < 2; ++u) {
+    Observations window;
+    int n = 0;
+    for (int f = first; f < s.frames && times[f] < kCalibrationEndS; f += kCalibrationStep, ++n)
+      window.insert(window.end(), obs.begin() + (static_cast<size_t>(f) * 2 + u) * S,
+                    obs.begin() + (static_cast<size_t>(f) * 2 + u + 1) * S);
+    COMOCAP_RETURN_IF_ERROR(room.person(u).calibrate(window, n));
+    room.person(u).set_pose(room.person(u).pose());
   }
-  a->ref.joint_positions(best_frame, &ja);
-  b->ref.joint_positions(best_frame, &jb);
-  Vec3 d = jb[retarget::kRightHand] - ja[retarget::kRightHand];
-  const double vertical = d.y();
-  d.y() = 0;
-  const double horizontal = d.norm();
-  const double wanted = std::sqrt(std::max(0.0, kHandshakeGap * kHandshakeGap - vertical * vertical));
-  if (horizontal > 1e-6) b->shift = -(horizontal - wanted) * d / horizontal;
+  std::vector<double> us;
+  us.reserve(s.frames);
+  double sum = 0, sum_all = 0, worst = 0;
+  long n = 0, n_all = 0;
+  out->per_joint_mm.fill(0);
+  out->contact_mm.assign(model_set.size(), 0);
+  out->contact_max_mm.assign(model_set.size(), 0);
+  out->contact_frames = 0;
+  for (int f = first; f < s.frames; ++f) {
+    const auto t0 = Clock::now();
+    if (people_ik)
+      for (int u = 0; u < 2; ++u) COMOCAP_RETURN_IF_ERROR(room.person(u).solve(&obs[(static_cast<size_t>(f) * 2 + u) * S]));
+    room.pose_avatars();
+    us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count() / static_cast<double>(room.avatar_count()));
+    if (!people_ik) continue;
+    for (int u = 0; u < 2; ++u) {
+      std::vector<Vec3> truth(s.motion->users[u].joint_names.size());
+      s.motion->joints_at(u, times[f], truth.data());
+      for (int j = 0; j < kJointCount; ++j) {
+        const double e = (room.person(u).world().position[j] - truth[s.joint_column[u][j]]).norm();
+        out->per_joint_mm[j] += e;
+        sum_all += e;
+        ++n_all;
+        if (!retarget::is_mpjpe_joint(j)) continue;
+        sum += e;
+        worst = std::max(worst, e);
+        ++n;
+      }
+    }
+    const double tracked = (room.person(0).world().position[retarget::kRightHand] -
+                            room.person(1).world().position[retarget::kRightHand]).norm();
+    if (tracked < cc.contact_distance) {
+      ++out->contact_frames;
+      for (size_t a = 0; a < model_set.size(); ++a) {
+        const double d = (room.avatar(static_cast<int>(2 * a)).hand_position(1) - room.avatar(static_cast<int>(2 * a + 1)).hand_position(1)).norm();
+        const double e = 1000 * std::abs(d - tracked);
+        out->contact_mm[a] += e;
+        out->contact_max_mm[a] = std::max(out->contact_max_mm[a], e);
+      }
+    }
+  }
+  if (people_ik) {
+    out->mpjpe_mm = 1000 * sum / static_cast<double>(n);
+    out->mpjpe_all_mm = 1000 * sum_all / static_cast<double>(n_all);
+    out->mpjpe_max_mm = 1000 * worst;
+    for (auto& v : out->per_joint_mm) v *= 1000.0 / (2.0 * (s.frames - first));
+    for (auto& v : out->contact_mm)
+      if (out->contact_frames) v /= out->contact_frames;
+  }
+  out->solve_us = median(us);
   return Status::ok();
 }
 
-struct RunResult {
-  double mpjpe_mm = 0, mpjpe_max_mm = 0, mpjpe_all_mm = 0;
-  std::vector<double> contact_error_mm;      // per avatar file
-  std::vector<double> contact_error_max_mm;
-  std::vector<double> contact_error_no_ik_mm;
-  int contact_frames = 0;
-  double solve_us_median = 0, transfer_only_us_median = 0;
-  std::array<double, kJointCount> per_joint_mm{};
-};
-
-int run_bench(const std::string& json_path, const std::vector<AvatarArg>& avatar_args, int runs,
-              const std::string& mocap_dir, bool quiet) {
-  Person people[2];
-  const char* files[2] = {"18_01.bvh", "19_01.bvh"};
-  for (int p = 0; p < 2; ++p) {
-    Status st = sim::load_bvh(mocap_dir + "/" + files[p], sim::kCmuUnitM, &people[p].clip);
-    if (!st) { std::fprintf(stderr, "bench retarget: %s\n", st.message().c_str()); return kExitBadInput; }
-    st = retarget::BvhReference::create(people[p].clip, &people[p].ref);
-    if (!st) { std::fprintf(stderr, "bench retarget: %s: %s\n", files[p], st.message().c_str()); return kExitBadInput; }
+int run_bench(const Args& a) {
+  // ---- the scenario: the simulator's BVH pair, placement, alignment and layout ----------------
+  sim::Placement placement = sim::default_placement();
+  if (!a.placement.empty()) {
+    Status ps = sim::load_placement_json(a.placement, &placement);
+    if (!ps) return fail(ps, kExitBadInput);
   }
-  align(&people[0], &people[1]);
-  std::vector<avatar::Model> models(avatar_args.size());
-  for (size_t i = 0; i < avatar_args.size(); ++i) {
-    avatar::ImportOptions options;
-    options.bone_map_path = avatar_args[i].bone_map;
-    Status st = avatar::load_avatar(avatar_args[i].path, options, &models[i]);
-    if (!st) { std::fprintf(stderr, "bench retarget: %s\n", st.message().c_str()); return kExitBadInput; }
+  sim::MotionSet motion;
+  Status st = sim::motion_from_bvh_pair(a.mocap_dir + "/18_01.bvh", a.mocap_dir + "/19_01.bvh", sim::kCmuUnitM, placement, &motion);
+  if (!st) return fail(st, kExitBadInput);
+  st = sim::align_pair(&motion, "right_wrist", a.contact_m);
+  if (!st) return fail(st, kExitFailure);
+  sim::Layout layout;
+  st = sim::make_layout(a.env, &layout);
+  if (!st) return fail(st, kExitBadInput);
+  Setup setup;
+  setup.motion = &motion;
+  setup.frames = static_cast<int>(motion.times.size());
+  for (const auto& ps : placement.sites) {
+    retarget::Site site;
+    site.name = ps.name;
+    site.joint = retarget::joint_from_cmu_name(ps.joint);
+    site.offset = ps.offset;
+    site.offset_sigma = 0.005;  // worn where instructed, within half a centimetre
+    if (site.joint < 0) return fail(Status(COMOCAP_ERROR_INVALID_ARGUMENT, "placement joint " + ps.joint + " is not a humanoid joint"), kExitFailure);
+    setup.sites.push_back(site);
   }
-  const int frames = std::min(people[0].clip.frames, people[1].clip.frames);
-  const std::vector<retarget::Site> sites = retarget::default_sites();
-  const size_t S = sites.size();
-  // Ground truth per frame: site positions and joint positions, with the alignment shift.
-  std::vector<std::vector<Vec3>> site_truth(2 * frames);
-  std::vector<std::array<Vec3, kJointCount>> joint_truth(2 * frames);
-  for (int p = 0; p < 2; ++p)
-    for (int f = 0; f < frames; ++f) {
-      people[p].ref.site_positions(f, sites, &site_truth[p * frames + f]);
-      for (auto& v : site_truth[p * frames + f]) v += people[p].shift;
-      people[p].ref.joint_positions(f, &joint_truth[p * frames + f]);
-      for (auto& v : joint_truth[p * frames + f]) v += people[p].shift;
+  for (int u = 0; u < 2; ++u) {
+    std::array<int, kJointCount> col{};
+    const auto& names = motion.users[u].joint_names;
+    for (int j = 0; j < kJointCount; ++j) {
+      auto it = std::find(names.begin(), names.end(), retarget::cmu_joint_name(j));
+      if (it == names.end()) return fail(Status(COMOCAP_ERROR_INVALID_ARGUMENT, std::string("BVH lacks ") + retarget::cmu_joint_name(j)), kExitBadInput);
+      col[j] = static_cast<int>(it - names.begin());
     }
-  const int calib_first = 0, calib_frames = 120, calib_step = 4;  // 1 s at 120 Hz (frame 0: T-pose)
-  const double truth_sigma = 0.001;
+    setup.joint_column.push_back(col);
+  }
+  std::vector<avatar::Model> models(a.avatars.size());
+  for (size_t i = 0; i < a.avatars.size(); ++i) {
+    avatar::ImportOptions options;
+    options.bone_map_path = a.avatars[i].bone_map;
+    st = avatar::load_avatar(a.avatars[i].path, options, &models[i]);
+    if (!st) return fail(st, kExitBadInput);
+  }
+  setup.models = &models;
+  const size_t S = setup.sites.size();
 
-  auto run_once = [&](bool transfer_only, RunResult* out) -> Status {
-    retarget::Room room;
-    for (int p = 0; p < 2; ++p) room.add_person(sites);
-    for (size_t a = 0; a < models.size(); ++a)
-      for (int p = 0; p < 2; ++p) {
-        std::unique_ptr<retarget::AvatarRetargeter> r;
-        COMOCAP_RETURN_IF_ERROR(retarget::AvatarRetargeter::create(models[a], &r));
-        room.add_avatar(p, std::move(r));
-      }
-    std::vector<retarget::Observation> obs(2 * S);
-    auto fill = [&](int p, int f) {
+  // ---- observations: truth, and the filter over the simulated ranges ---------------------------
+  Observations truth_obs(static_cast<size_t>(setup.frames) * 2 * S), filter_obs(truth_obs.size());
+  std::vector<Vec3> points(S);
+  for (int f = 0; f < setup.frames; ++f)
+    for (int u = 0; u < 2; ++u) {
+      motion.points_at(u, motion.times[f], points.data());
       for (size_t i = 0; i < S; ++i) {
-        retarget::Observation& o = obs[p * S + i];
-        o.position = site_truth[p * frames + f][i];
-        o.covariance = Mat3::Identity() * truth_sigma * truth_sigma;
+        auto& o = truth_obs[(static_cast<size_t>(f) * 2 + u) * S + i];
+        o.position = points[i];
+        o.covariance = Mat3::Identity() * 1e-6;
         o.valid = true;
       }
-    };
-    for (int p = 0; p < 2; ++p) {
-      std::vector<retarget::Observation> window;
-      int n = 0;
-      for (int f = calib_first; f < calib_first + calib_frames && f < frames; f += calib_step, ++n) {
-        fill(p, f);
-        window.insert(window.end(), obs.begin() + p * S, obs.begin() + (p + 1) * S);
+    }
+  sim::ScenarioOptions so;
+  so.rate_hz = 1.0 / (motion.times[1] - motion.times[0]);
+  so.noise_sigma_m = a.noise_mm / 1000.0;
+  so.seed = a.seed;
+  std::unique_ptr<sim::Scenario> scenario;
+  st = sim::Scenario::create(motion, layout, so, &scenario);
+  if (!st) return fail(st, kExitFailure);
+  std::unique_ptr<filter::Tracker> tracker;
+  filter::TrackerConfig tc;
+  tc.method = filter::Method::Comocap;
+  st = filter::Tracker::create(scenario->rig(), tc, &tracker);
+  if (!st) return fail(st, kExitFailure);
+  double filter_sq = 0;
+  long filter_n = 0;
+  for (int k = 0; scenario->step(); ++k) {
+    for (const auto& m : scenario->ranges()) (void)tracker->push_range(m);  // gated or refused ones are the filter's business
+    st = tracker->advance(scenario->time());
+    if (!st) return fail(st, kExitFailure);
+    // The scenario's cycles are the motion's samples (same rate, from t = 0).
+    const int f = static_cast<int>(std::lround(scenario->time() * so.rate_hz));
+    if (f < 0 || f >= setup.frames) continue;
+    for (size_t b = 0; b < scenario->body_ids().size(); ++b) {
+      const int u = scenario->body_user()[b];
+      const size_t i = b - static_cast<size_t>(scenario->body_slot(u, 0));
+      filter::TransceiverEstimate e;
+      auto& o = filter_obs[(static_cast<size_t>(f) * 2 + u) * S + i];
+      o.valid = tracker->estimate(scenario->body_ids()[b], &e) && e.initialised;
+      o.position = e.position;
+      o.covariance = e.covariance;
+      if (o.valid && scenario->time() >= kSettleS) {
+        filter_sq += (e.position - scenario->truth()[b]).squaredNorm();
+        ++filter_n;
       }
-      COMOCAP_RETURN_IF_ERROR(room.person(p).calibrate(window, n));
-      // Replay from the start of the capture with the calibrated body.
-      fill(p, 1);
-      room.person(p).set_pose(room.person(p).pose());
-    }
-    std::vector<double> us;
-    double err_sum = 0, err_all = 0;
-    long err_n = 0, err_all_n = 0;
-    out->per_joint_mm.fill(0);
-    out->contact_error_mm.assign(models.size(), 0);
-    out->contact_error_max_mm.assign(models.size(), 0);
-    out->contact_error_no_ik_mm.assign(models.size(), 0);
-    out->contact_frames = 0;
-    double max_err = 0;
-    retarget::ContactConfig contacts;
-    for (int f = 1; f < frames; ++f) {
-      for (int p = 0; p < 2; ++p) fill(p, f);
-      const auto t0 = Clock::now();
-      if (!transfer_only) {
-        for (int p = 0; p < 2; ++p) COMOCAP_RETURN_IF_ERROR(room.person(p).solve(&obs[p * S]));
-      }
-      room.pose_avatars();
-      const auto t1 = Clock::now();
-      us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count() / static_cast<double>(room.avatar_count()));
-      if (transfer_only) continue;
-      for (int p = 0; p < 2; ++p)
-        for (int j = 0; j < kJointCount; ++j) {
-          const double e = (room.person(p).world().position[j] - joint_truth[p * frames + f][j]).norm();
-          out->per_joint_mm[j] += e;
-          err_all += e;
-          ++err_all_n;
-          if (!retarget::is_mpjpe_joint(j)) continue;
-          err_sum += e;
-          max_err = std::max(max_err, e);
-          ++err_n;
-        }
-      const double tracked = (room.person(0).world().position[retarget::kRightHand] -
-                              room.person(1).world().position[retarget::kRightHand]).norm();
-      if (tracked < contacts.contact_distance) {
-        ++out->contact_frames;
-        for (size_t a = 0; a < models.size(); ++a) {
-          const double d = (room.avatar(static_cast<int>(2 * a)).hand_position(1) -
-                            room.avatar(static_cast<int>(2 * a + 1)).hand_position(1)).norm();
-          const double e = std::abs(d - tracked) * 1000;
-          out->contact_error_mm[a] += e;
-          out->contact_error_max_mm[a] = std::max(out->contact_error_max_mm[a], e);
-        }
-      }
-    }
-    if (!transfer_only) {
-      out->mpjpe_mm = 1000 * err_sum / static_cast<double>(err_n);
-      out->mpjpe_max_mm = 1000 * max_err;
-      out->mpjpe_all_mm = 1000 * err_all / static_cast<double>(err_all_n);
-      for (auto& v : out->per_joint_mm) v *= 1000.0 / (2.0 * (frames - 1));
-      for (size_t a = 0; a < models.size(); ++a)
-        if (out->contact_frames) out->contact_error_mm[a] /= out->contact_frames;
-    }
-    (transfer_only ? out->transfer_only_us_median : out->solve_us_median) = median(us);
-    return Status::ok();
-  };
-
-  nlohmann::json report;
-  report["scenario"] = {{"mocap", {files[0], files[1]}}, {"frames", frames}, {"rate_hz", 1.0 / people[0].clip.frame_time},
-                        {"handshake_gap_m", kHandshakeGap}, {"person_b_shift_m", {people[1].shift.x(), people[1].shift.y(), people[1].shift.z()}},
-                        {"sites", S}, {"calibration_frames", calib_frames}, {"runs", runs}};
-  for (const char* input : {"truth"}) {
-    std::vector<RunResult> results(runs);
-    std::vector<double> solve, transfer;
-    for (int r = 0; r < runs; ++r) {
-      RunResult baseline;
-      Status st = run_once(false, &results[r]);
-      if (st.is_ok()) st = run_once(true, &baseline);
-      results[r].transfer_only_us_median = baseline.transfer_only_us_median;
-      if (!st) { std::fprintf(stderr, "bench retarget: %s\n", st.message().c_str()); return kExitFailure; }
-      solve.push_back(results[r].solve_us_median);
-      transfer.push_back(results[r].transfer_only_us_median);
-    }
-    const RunResult& R = results[0];  // accuracy is deterministic; times vary
-    nlohmann::json j;
-    j["mpjpe_mm"] = R.mpjpe_mm;
-    j["mpjpe_max_mm"] = R.mpjpe_max_mm;
-    j["mpjpe_all21_mm"] = R.mpjpe_all_mm;
-    nlohmann::json per_joint;
-    for (int k = 0; k < kJointCount; ++k) per_joint[retarget::joint_info(k).name] = R.per_joint_mm[k];
-    j["mpjpe_per_joint_mm"] = per_joint;
-    j["contact_frames"] = R.contact_frames;
-    nlohmann::json contact;
-    for (size_t a = 0; a < models.size(); ++a)
-      contact.push_back({{"avatar", avatar_args[a].path}, {"contact_error_mm", R.contact_error_mm[a]},
-                         {"contact_error_max_mm", R.contact_error_max_mm[a]}});
-    j["avatars"] = contact;
-    j["solve_us_median"] = median(solve);
-    j["solve_us_runs"] = solve;
-    j["baseline_transfer_only_us_median"] = median(transfer);
-    j["solve_over_baseline"] = median(solve) / median(transfer);
-    report[input] = j;
-    if (!quiet) {
-      std::printf("%-6s mpjpe_mm %.2f (17 joints; max %.1f; all 21 joints %.2f)  solve_us_median %.1f (transfer-only baseline %.1f, x%.1f)\n", input, R.mpjpe_mm,
-                  R.mpjpe_max_mm, R.mpjpe_all_mm, median(solve), median(transfer), median(solve) / median(transfer));
-      for (size_t a = 0; a < models.size(); ++a)
-        std::printf("       %s: contact_error_mm %.2f (max %.2f) over %d handshake frames\n", avatar_args[a].path.c_str(),
-                    R.contact_error_mm[a], R.contact_error_max_mm[a], R.contact_frames);
-      std::printf("       per joint mm:");
-      for (int k = 0; k < kJointCount; ++k) std::printf(" %s %.1f", retarget::joint_info(k).name, R.per_joint_mm[k]);
-      std::printf("\n");
     }
   }
-  std::ofstream f(json_path);
-  if (!f) { std::fprintf(stderr, "bench retarget: cannot write %s\n", json_path.c_str()); return kExitBadInput; }
+  const double filter_rms_mm = filter_n ? 1000 * std::sqrt(filter_sq / filter_n) : NAN;
+
+  // ---- retargeting -----------------------------------------------------------------------------
+  std::vector<size_t> all(models.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  nlohmann::json report;
+  report["scenario"] = {{"mocap", {"18_01.bvh", "19_01.bvh"}}, {"frames", setup.frames}, {"rate_hz", so.rate_hz},
+                        {"env", a.env}, {"noise_mm", a.noise_mm}, {"seed", a.seed}, {"method", "comocap"},
+                        {"alignment_contact_m", motion.alignment.contact_m}, {"alignment_shift_m", motion.alignment.shift_m},
+                        {"sites", S}, {"placement", a.placement.empty() ? "built-in" : a.placement}, {"settle_s", kSettleS}, {"calibration_window_s", {kSettleS, kCalibrationEndS}},
+                        {"runs", a.runs}, {"filter_rms_mm", filter_rms_mm}};
+  for (const char* input : {"filter", "truth"}) {
+    const Observations& obs = std::string(input) == "filter" ? filter_obs : truth_obs;
+    Result acc;
+    st = run(setup, obs, all, true, true, &acc);
+    if (!st) return fail(st, kExitFailure);
+    nlohmann::json j;
+    j["mpjpe_mm"] = acc.mpjpe_mm;
+    j["mpjpe_all21_mm"] = acc.mpjpe_all_mm;
+    j["mpjpe_max_mm"] = acc.mpjpe_max_mm;
+    nlohmann::json pj;
+    for (int k = 0; k < kJointCount; ++k) pj[retarget::joint_info(k).name] = acc.per_joint_mm[k];
+    j["mpjpe_per_joint_mm"] = pj;
+    j["contact_frames"] = acc.contact_frames;
+    if (!a.quiet)
+      std::printf("%-6s mpjpe_mm %.2f (17 joints; worst %.1f; all 21: %.2f)\n", input, acc.mpjpe_mm, acc.mpjpe_max_mm, acc.mpjpe_all_mm);
+    nlohmann::json avatars = nlohmann::json::array();
+    for (size_t m = 0; m < models.size(); ++m) {
+      // Contact: this avatar on both people; without contact IK as a reference.
+      Result with, without;
+      if (!(st = run(setup, obs, {m}, true, true, &with)) || !(st = run(setup, obs, {m}, true, false, &without)))
+        return fail(st, kExitFailure);
+      std::vector<double> solve, base;
+      for (int r = 0; r < a.runs; ++r) {
+        Result t, b;
+        if (!(st = run(setup, obs, {m}, true, true, &t)) || !(st = run(setup, obs, {m}, false, true, &b))) return fail(st, kExitFailure);
+        solve.push_back(t.solve_us);
+        base.push_back(b.solve_us);
+      }
+      const double su = median(solve), bu = median(base);
+      avatars.push_back({{"avatar", a.avatars[m].path}, {"contact_error_mm", with.contact_mm[0]},
+                         {"contact_error_max_mm", with.contact_max_mm[0]}, {"contact_error_without_contact_ik_mm", without.contact_mm[0]},
+                         {"contact_frames", with.contact_frames}, {"solve_us_median", su}, {"solve_us_runs", solve},
+                         {"baseline_transfer_only_us_median", bu}, {"solve_over_baseline", su / bu}});
+      if (!a.quiet)
+        std::printf("       %s: contact_error_mm %.2f (max %.2f; %.1f without contact IK; %d frames)  solve_us_median %.1f "
+                    "(transfer-only baseline %.1f, x%.1f)\n",
+                    a.avatars[m].path.c_str(), with.contact_mm[0], with.contact_max_mm[0], without.contact_mm[0], with.contact_frames, su, bu,
+                    su / bu);
+    }
+    j["avatars"] = avatars;
+    report[input] = j;
+  }
+  if (!a.quiet) std::printf("filter transceiver rms %.2f mm after %.1f s\n", filter_rms_mm, kSettleS);
+  std::ofstream f(a.json);
+  if (!f) return fail(Status(COMOCAP_ERROR_FILE_IO, "cannot write " + a.json), kExitBadInput);
   f << report.dump(2) << "\n";
   return f.good() ? kExitOk : kExitFailure;
 }
 
 const Register kRegister("bench", "retarget", "person solver and avatar retargeting on the CMU handshake",
                          [](CLI::App& sub) -> std::function<int()> {
-                           auto json = std::make_shared<std::string>();
-                           auto avatars = std::make_shared<std::vector<AvatarArg>>();
-                           auto runs = std::make_shared<int>(3);
-                           auto quiet = std::make_shared<bool>(false);
-                           auto mocap = std::make_shared<std::string>(std::string(COMOCAP_SOURCE_DIR) + "/samples/data/mocap/cmu");
-                           sub.add_option("--json", *json, "write the figures to this JSON file")->required();
+                           auto a = std::make_shared<Args>();
+                           sub.add_option("--json", a->json, "write the figures to this JSON file")->required();
                            // --avatar may repeat; a --bone-map applies to the --avatar before it.
-                           sub.add_option_function<std::vector<std::string>>(
-                               "--avatar", [avatars](const std::vector<std::string>& v) {
-                                 for (const auto& p : v) avatars->push_back({p, ""});
-                               }, "avatar .glb/.vrm (repeatable)")->trigger_on_parse();
                            sub.add_option_function<std::string>(
-                               "--bone-map", [avatars](const std::string& m) {
-                                 if (!avatars->empty()) avatars->back().bone_map = m;
-                               }, "JSON bone map for the preceding --avatar")->trigger_on_parse();
-                           sub.add_option("--runs", *runs, "timed repetitions (median reported)")->check(CLI::Range(1, 50));
-                           sub.add_option("--mocap-dir", *mocap, "folder with 18_01.bvh and 19_01.bvh");
-                           sub.add_flag("--quiet", *quiet, "print nothing but errors");
-                           return [=] { return run_bench(*json, *avatars, *runs, *mocap, *quiet); };
+                                  "--avatar", [a](const std::string& p) { a->avatars.push_back({p, ""}); }, "avatar .glb/.vrm (repeatable)")
+                               ->trigger_on_parse()
+                               ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+                           sub.add_option_function<std::string>(
+                                  "--bone-map",
+                                  [a](const std::string& m) {
+                                    if (a->avatars.empty()) throw CLI::ValidationError("--bone-map", "must follow an --avatar");
+                                    a->avatars.back().bone_map = m;
+                                  },
+                                  "JSON bone map for the preceding --avatar")
+                               ->trigger_on_parse()
+                               ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+                           sub.add_option("--runs", a->runs, "timed repetitions (median reported)")->check(CLI::Range(1, 50));
+                           sub.add_option("--mocap-dir", a->mocap_dir, "folder with 18_01.bvh and 19_01.bvh");
+                           sub.add_option("--placement", a->placement, "JSON transceiver placement (the simulator's format)");
+                           sub.add_option("--env", a->env, "environment layout: paper2, room4, room8 or a JSON file");
+                           sub.add_option("--noise-mm", a->noise_mm, "range noise sigma (mm)");
+                           sub.add_option("--seed", a->seed, "random seed");
+                           sub.add_option("--contact-m", a->contact_m, "closest right-wrist distance after the pair alignment (m)");
+                           sub.add_flag("--quiet", a->quiet, "print nothing but errors");
+                           return [a] {
+                             if (a->avatars.empty()) return fail(Status(COMOCAP_ERROR_INVALID_ARGUMENT, "give at least one --avatar"), kExitBadInput);
+                             return run_bench(*a);
+                           };
                          });
 
 }  // namespace

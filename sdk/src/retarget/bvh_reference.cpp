@@ -14,6 +14,14 @@ const char* const kCmuNames[kJointCount] = {
 
 }  // namespace
 
+const char* cmu_joint_name(int joint) { return (joint >= 0 && joint < kJointCount) ? kCmuNames[joint] : nullptr; }
+
+int joint_from_cmu_name(const std::string& name) {
+  for (int j = 0; j < kJointCount; ++j)
+    if (name == kCmuNames[j]) return j;
+  return -1;
+}
+
 Status BvhReference::create(const sim::BvhClip& clip, BvhReference* out) {
   BvhReference r;
   r.clip_ = &clip;

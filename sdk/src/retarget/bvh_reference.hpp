@@ -13,6 +13,10 @@
 
 namespace comocap::retarget {
 
+// The CMU BVH joint name of a canonical joint, and the canonical joint of a CMU name (-1: none).
+const char* cmu_joint_name(int joint);
+int joint_from_cmu_name(const std::string& name);
+
 class BvhReference {
  public:
   static Status create(const sim::BvhClip& clip, BvhReference* out);
