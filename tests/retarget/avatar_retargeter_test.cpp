@@ -23,7 +23,7 @@ double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b
 struct Subject {
   sim::BvhClip clip;
   BvhReference ref;
-  std::vector<Site> sites = default_sites();
+  std::vector<Site> sites = joint_centred_sites();
   std::unique_ptr<PersonSolver> solver;
   explicit Subject(const char* file) {
     EXPECT_TRUE(sim::load_bvh(kMocap + file, sim::kCmuUnitM, &clip));

@@ -29,7 +29,7 @@ const std::string kMocap = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/mocap/cmu/";
 struct Fixture {
   sim::BvhClip clip;
   BvhReference ref;
-  std::vector<Site> sites = default_sites();
+  std::vector<Site> sites = joint_centred_sites();
   explicit Fixture(const char* file) {
     Status st = sim::load_bvh(kMocap + file, sim::kCmuUnitM, &clip);
     EXPECT_TRUE(st) << st.message();

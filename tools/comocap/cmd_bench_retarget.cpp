@@ -191,15 +191,8 @@ int run_bench(const Args& a) {
   Setup setup;
   setup.motion = &motion;
   setup.frames = static_cast<int>(motion.times.size());
-  for (const auto& ps : placement.sites) {
-    retarget::Site site;
-    site.name = ps.name;
-    site.joint = retarget::joint_from_cmu_name(ps.joint);
-    site.offset = ps.offset;
-    site.offset_sigma = 0.005;  // worn where instructed, within half a centimetre
-    if (site.joint < 0) return fail(Status(COMOCAP_ERROR_INVALID_ARGUMENT, "placement joint " + ps.joint + " is not a humanoid joint"), kExitFailure);
-    setup.sites.push_back(site);
-  }
+  st = retarget::sites_from_placement(placement, &setup.sites);  // worn where instructed, within 5 mm
+  if (!st) return fail(st, kExitBadInput);
   for (int u = 0; u < 2; ++u) {
     std::array<int, kJointCount> col{};
     const auto& names = motion.users[u].joint_names;

@@ -22,6 +22,23 @@ int joint_from_cmu_name(const std::string& name) {
   return -1;
 }
 
+Status sites_from_placement(const sim::Placement& placement, std::vector<Site>* out, double offset_sigma) {
+  std::vector<Site> sites;
+  for (const auto& ps : placement.sites) {
+    Site site;
+    site.name = ps.name;
+    site.joint = joint_from_cmu_name(ps.joint);
+    site.offset = ps.offset;
+    site.offset_sigma = offset_sigma;
+    if (site.joint < 0)
+      return Status(COMOCAP_ERROR_INVALID_ARGUMENT, placement.origin + ": site '" + ps.name + "' is on joint '" + ps.joint +
+                                                        "', which is not one of the humanoid joints");
+    sites.push_back(site);
+  }
+  *out = std::move(sites);
+  return Status::ok();
+}
+
 Status BvhReference::create(const sim::BvhClip& clip, BvhReference* out) {
   BvhReference r;
   r.clip_ = &clip;

@@ -10,12 +10,17 @@
 #include "core/status.hpp"
 #include "retarget/skeleton.hpp"
 #include "sim/bvh.hpp"
+#include "sim/placement.hpp"
 
 namespace comocap::retarget {
 
 // The CMU BVH joint name of a canonical joint, and the canonical joint of a CMU name (-1: none).
 const char* cmu_joint_name(int joint);
 int joint_from_cmu_name(const std::string& name);
+
+// Sites from a simulator placement (CMU joint names), with the given offset prior. Errors name the
+// placement's origin and the joint that is not a humanoid joint.
+Status sites_from_placement(const sim::Placement& placement, std::vector<Site>* out, double offset_sigma = 0.005);
 
 class BvhReference {
  public:

@@ -66,6 +66,7 @@ void Room::find_contacts() {
 void Room::pose_avatars() {
   for (Bound& b : avatars_) {
     const PersonSolver& p = *people_[b.person];
+    if (!p.calibrated()) continue;  // its avatars keep their last (at first: rest) pose
     if (b.shape_version != p.shape_version()) {
       b.retargeter->bind_shape(p.shape());
       b.shape_version = p.shape_version();
@@ -86,7 +87,8 @@ void Room::pose_avatars() {
       b.retargeter->reach(side, target, c.weight);
     }
   }
-  for (Bound& b : avatars_) b.retargeter->update_skinning();
+  for (Bound& b : avatars_)
+    if (people_[b.person]->calibrated()) b.retargeter->update_skinning();
 }
 
 }  // namespace comocap::retarget

@@ -41,6 +41,8 @@ class Room {
   int add_person(std::vector<Site> sites, const SolverConfig& config = SolverConfig());
   // The avatar follows person `person`; returns its index.
   int add_avatar(int person, std::unique_ptr<AvatarRetargeter> avatar);
+  // Removes an avatar; the indices of later avatars fall by one.
+  void remove_avatar(int i) { avatars_.erase(avatars_.begin() + i); }
   size_t person_count() const { return people_.size(); }
   size_t avatar_count() const { return avatars_.size(); }
   PersonSolver& person(int i) { return *people_[i]; }

@@ -1,5 +1,8 @@
 #include "retarget/skeleton.hpp"
 
+#include "retarget/bvh_reference.hpp"
+#include "sim/placement.hpp"
+
 #include <cmath>
 
 namespace comocap::retarget {
@@ -81,6 +84,13 @@ double rest_hip_height(const Shape& shape) {
 }
 
 std::vector<Site> default_sites() {
+  std::vector<Site> sites;
+  const Status st = sites_from_placement(sim::default_placement(), &sites);
+  (void)st;  // the built-in placement names CMU joints only (tested)
+  return sites;
+}
+
+std::vector<Site> joint_centred_sites() {
   // Limb transceivers sit over the joint centres (a strap on the wrist, elbow, knee, ankle and the
   // top of the shoulder); the head tag on the crown, the chest tag on the sternum, the pelvis tag
   // on the sacrum. Offsets are refined by calibration within offset_sigma.

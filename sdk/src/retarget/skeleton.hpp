@@ -63,8 +63,12 @@ struct Site {
   Vec3 offset = Vec3::Zero();
   double offset_sigma = 0.02;  // prior on the offset, refined by calibration
 };
-// The 13 default sites (head, chest, pelvis, shoulders, elbows, wrists, knees, ankles).
+// The 13 default sites: the simulator's placement of the paper's Figure 2 (sim::default_placement:
+// head, chest, pelvis, shoulders, elbows, wrists, knees, ankles, each on the body surface).
 std::vector<Site> default_sites();
+// The same 13 with the limb transceivers over the joint centres (a reference placement: every
+// instrumented joint's position is then observed directly).
+std::vector<Site> joint_centred_sites();
 // The index of a site by name in `sites`, or -1.
 int site_index(const std::vector<Site>& sites, const std::string& name);
 
