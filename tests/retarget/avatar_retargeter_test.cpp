@@ -25,11 +25,34 @@ struct Subject {
   BvhReference ref;
   std::vector<Site> sites = joint_centred_sites();
   std::unique_ptr<PersonSolver> solver;
-  explicit Subject(const char* file) {
+  // calibrated: the body from a calibration window on the default placement, else the clip's own.
+  explicit Subject(const char* file, bool calibrated = false) {
     EXPECT_TRUE(sim::load_bvh(kMocap + file, sim::kCmuUnitM, &clip));
     EXPECT_TRUE(BvhReference::create(clip, &ref));
+    if (calibrated) sites = default_sites();
     solver = std::make_unique<PersonSolver>(sites);
-    solver->set_calibration(ref.rest_shape(), sites);
+    if (!calibrated) {
+      solver->set_calibration(ref.rest_shape(), sites);
+      return;
+    }
+    std::vector<Observation> window;
+    int n = 0;
+    for (int f = 1; f < 121; f += 4, ++n) {
+      const std::vector<Observation> o = observe(f);
+      window.insert(window.end(), o.begin(), o.end());
+    }
+    EXPECT_TRUE(solver->calibrate(window, n));
+  }
+  std::vector<Observation> observe(int f) {
+    std::vector<Vec3> p;
+    ref.site_positions(f, sites, &p);
+    std::vector<Observation> obs(sites.size());
+    for (size_t i = 0; i < sites.size(); ++i) {
+      obs[i].position = p[i];
+      obs[i].covariance = Mat3::Identity() * 1e-6;
+      obs[i].valid = true;
+    }
+    return obs;
   }
   void solve_to(int frame, const Vec3& shift = Vec3::Zero()) {
     std::vector<Vec3> p;
@@ -46,8 +69,10 @@ struct Subject {
   }
 };
 
-TEST(AvatarRetargeter, KnownBvhPoseJointByJointOnEachAvatar) {
-  Subject person("18_01.bvh");
+class KnownPose : public ::testing::TestWithParam<bool> {};
+
+TEST_P(KnownPose, JointByJointOnEachAvatar) {
+  Subject person("18_01.bvh", GetParam());
   const int frame = 124;  // mid-handshake: right arm raised and forward
   person.solve_to(frame);
   const WorldPose& w = person.solver->world();
@@ -80,6 +105,10 @@ TEST(AvatarRetargeter, KnownBvhPoseJointByJointOnEachAvatar) {
       ++checked;
     }
     EXPECT_GE(checked, 14) << file;
+    // Upright: the head above the chest above the hips, the feet below.
+    const double head = r->world_position(r->humanoid_node(HB::Head)).y(), hips_y = r->world_position(r->humanoid_node(HB::Hips)).y();
+    EXPECT_GT(head, hips_y + 0.3) << file;
+    EXPECT_LT(r->world_position(r->humanoid_node(HB::LeftFoot)).y(), hips_y - 0.5) << file;
     // The hips are at the person's room position; the height scaled by the hip-height ratio.
     const Vec3 hips = r->world_position(r->humanoid_node(HB::Hips));
     EXPECT_NEAR(hips.x(), w.position[kHips].x(), 1e-9) << file;
@@ -87,6 +116,8 @@ TEST(AvatarRetargeter, KnownBvhPoseJointByJointOnEachAvatar) {
     EXPECT_NEAR(hips.y(), r->height_ratio() * w.position[kHips].y(), 1e-9) << file;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(ExactAndCalibratedBody, KnownPose, ::testing::Bool());
 
 TEST(AvatarRetargeter, FacingAndRestPose) {
   // At the person's T-pose every avatar stands facing +Z with its left hand towards +X, VRM 0.x

@@ -84,13 +84,16 @@ void AvatarRetargeter::bind_shape(const Shape& person) {
     const int parent = joint_info(j).parent;
     align_[j] = parent >= 0 ? align_[parent] : Quat::Identity();
     if (humanoid_[static_cast<int>(joint_info(j).bone)] < 0) continue;
-    // The next mapped joint down the chain gives the bone's direction on both bodies.
+    // The next mapped joint down the chain gives the bone's direction on both bodies; a bone too
+    // short to have a direction (a zero-length clavicle or neck) takes the next one further down.
+    constexpr double kMinBone = 0.02;  // m
     int c = joint_info(j).child;
-    while (c >= 0 && humanoid_[static_cast<int>(joint_info(c).bone)] < 0) c = joint_info(c).child;
+    while (c >= 0 && (humanoid_[static_cast<int>(joint_info(c).bone)] < 0 || (pw.position[c] - pw.position[j]).norm() < kMinBone ||
+                      (arest[c] - arest[j]).norm() < kMinBone))
+      c = joint_info(c).child;
     if (c < 0) continue;  // hands, head, toes: follow the parent's alignment
     const Vec3 da = arest[c] - arest[j];
     const Vec3 dp = pw.position[c] - pw.position[j];
-    if (da.norm() < 1e-6 || dp.norm() < 1e-6) continue;
     align_[j] = Quat::FromTwoVectors(da, dp);
   }
   const double person_hip = -0.5 * (person.bone[kLeftUpperLeg].y() + person.bone[kLeftLowerLeg].y() + person.bone[kLeftFoot].y() +
@@ -151,7 +154,7 @@ double AvatarRetargeter::reach(int side, const Vec3& target_in, double weight) {
   //    the spine, each turned (at most a little) to bring the shoulder within reach. Children keep
   //    their room rotations, so the arms and head move with the chest but do not swing.
   const HB lean_bones[3] = {side == 0 ? HB::LeftShoulder : HB::RightShoulder, HB::Chest, HB::Spine};
-  const double lean_limit[3] = {0.3, 0.25, 0.25};  // rad
+  const double lean_limit[3] = {0.4, 0.35, 0.35};  // rad: clavicle, chest, spine
   for (int pass = 0; pass < 6; ++pass) {  // each bone's turn changes the others' best turn: repeat
     const int k = pass % 3;
     const int node = humanoid_[static_cast<int>(lean_bones[k])];
@@ -159,10 +162,14 @@ double AvatarRetargeter::reach(int side, const Vec3& target_in, double weight) {
     const double reach = 0.99 * (a + b);
     if (node < 0 || (T - S0).norm() <= reach) continue;
     const Vec3 P = world_position(node);
-    const Vec3 wanted = T - reach * (T - S0).normalized();
-    if ((S0 - P).norm() < 1e-3 || (wanted - P).norm() < 1e-3) continue;
-    Eigen::AngleAxisd turn(Quat::FromTwoVectors(S0 - P, wanted - P));
-    turn.angle() = std::min(turn.angle(), lean_limit[k] / 2);  // two passes: half the limit each
+    // Turn about the axis that moves the shoulder straight towards the target, by the angle that
+    // closes the gap to first order (gap / lever), at most half this bone's limit per pass.
+    const Vec3 towards = (T - S0).normalized();
+    const Vec3 axis = (S0 - P).cross(towards);
+    const double lever = axis.norm();
+    if (lever < 1e-4) continue;
+    const double gap = (T - S0).norm() - reach;
+    Eigen::AngleAxisd turn(std::min(gap / lever, lean_limit[k] / 2), axis / lever);  // two passes: half the limit each
     desired_world_[node] = (Quat(turn) * world_rotation_[node]).normalized();
     for (size_t m = 0; m < nodes_.size(); ++m)  // mapped descendants keep their room rotations
       if (joint_of_node_[m] >= 0 && static_cast<int>(m) != node) desired_world_[m] = world_rotation_[m];
