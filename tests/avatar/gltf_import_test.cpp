@@ -162,6 +162,7 @@ TEST(GltfImportBadInput, TruncatedGlb) {
   Status st = load_avatar(kFixtures + "truncated.glb", &m);
   EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
   EXPECT_NE(st.message().find("truncated.glb"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("truncated at offset 4282"), std::string::npos) << st.message();
   expect_untouched(m);
 }
 

@@ -608,6 +608,17 @@ Status parse(const uint8_t* data, size_t size, const std::string& name, const st
   tinygltf::Model g;
   std::string err, warn;
   const bool binary = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
+  if (binary) {
+    // The GLB header and first chunk, so that a cut file says where it was cut.
+    auto u32 = [&](size_t at) { uint32_t v; std::memcpy(&v, data + at, 4); return v; };
+    if (size < 20) return load_error(name, "binary glTF truncated: " + std::to_string(size) + " bytes, the header needs 20");
+    if (u32(8) > size)
+      return load_error(name, "binary glTF truncated at offset " + std::to_string(size) + ": the header says " +
+                                  std::to_string(u32(8)) + " bytes");
+    if (20 + static_cast<uint64_t>(u32(12)) > size)
+      return load_error(name, "binary glTF: the JSON chunk at offset 20 (" + std::to_string(u32(12)) +
+                                  " bytes) runs past the end at offset " + std::to_string(size));
+  }
   bool ok = false;
   try {
     ok = binary ? loader.LoadBinaryFromMemory(&g, &err, &warn, data, static_cast<unsigned>(size), base_dir)
