@@ -10,6 +10,7 @@
 
 #include "retarget/bvh_reference.hpp"
 #include "sim/bvh.hpp"
+#include "sim/placement.hpp"
 
 // Counts heap allocations, to check that a running frame allocates nothing.
 static std::atomic<long> g_allocations{0};
@@ -152,6 +153,36 @@ TEST(PersonSolver, NoAllocationPerFrame) {
   const long before = g_allocations.load();
   for (const auto& obs : frames) ASSERT_TRUE(solver.solve(obs.data()));  // includes refinement
   EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(PersonSolver, DefaultPlacementTracksWithinItsObservability) {
+  // The simulator's placement puts each tag on the body surface, off the joint: the joint centres
+  // then move with rotations no tag sees, so the bound here is looser than with centred tags.
+  Fixture fx("18_01.bvh");
+  fx.sites = default_sites();
+  ASSERT_EQ(fx.sites.size(), 13u);
+  EXPECT_EQ(fx.sites[site_index(fx.sites, "right_wrist")].joint, kRightHand);
+  PersonSolver solver(fx.sites);
+  ASSERT_TRUE(fx.calibrate(&solver));
+  solver.set_pose(solver.pose());
+  double sum = 0;
+  for (int f = 1; f < fx.clip.frames; ++f) {
+    const auto obs = fx.observe(f);
+    ASSERT_TRUE(solver.solve(obs.data()));
+    sum += fx.mpjpe(solver, f);
+  }
+  std::printf("default placement mpjpe %.2f mm\n", 1000 * sum / (fx.clip.frames - 1));
+  EXPECT_LT(sum / (fx.clip.frames - 1), 0.020);
+}
+
+TEST(PersonSolver, PlacementWithAJointThatIsNotHumanoidIsRefused) {
+  sim::Placement p = sim::default_placement();
+  p.sites[3].joint = "LeftFingerBase";
+  std::vector<Site> sites = joint_centred_sites();
+  const Status st = sites_from_placement(p, &sites);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(st.message().find("LeftFingerBase"), std::string::npos) << st.message();
+  EXPECT_EQ(sites.size(), 13u);  // untouched
 }
 
 TEST(PersonSolver, BadCallsAreRefused) {
