@@ -4,11 +4,41 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
 #include "avatar/gltf_import.hpp"
 #include "retarget/bvh_reference.hpp"
 #include "retarget/person_solver.hpp"
 #include "retarget/room.hpp"
 #include "sim/bvh.hpp"
+
+// Counts heap allocations, to check that posing a frame allocates nothing.
+// GCC 12 reads the replaced pair as mismatched once inlined; they are a matched malloc/free pair.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  ++g_allocations;
+  const std::size_t align = static_cast<std::size_t>(a);
+  if (void* p = std::aligned_alloc(align, (n + align - 1) / align * align)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace comocap::retarget {
 namespace {
@@ -215,6 +245,10 @@ TEST(AvatarRetargeter, HandsMeetAtTheTrackedContact) {
     EXPECT_DOUBLE_EQ(c.weight, 1.0);
     const double avatar_distance = (room.avatar(0).hand_position(1) - room.avatar(1).hand_position(1)).norm();
     EXPECT_NEAR(avatar_distance, c.distance, 0.002) << file;
+    // A frame (transfer, contacts, reach with lean, skinning) allocates nothing.
+    const long before = g_allocations.load();
+    room.pose_avatars();
+    EXPECT_EQ(g_allocations.load() - before, 0) << file;
     // Without contact handling the hands are wherever rotation transfer leaves them.
     room.set_contact_config(ContactConfig{false, 0.2, 0.35});
     room.pose_avatars();
