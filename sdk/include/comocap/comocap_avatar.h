@@ -167,7 +167,10 @@ COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget retarget, como
 /** One frame: reads every bound user's estimates from the tracker (call after
  *  comocap_tracker_advance()), solves each user's body and poses their avatars, with contacts.
  *  Returns NOT_READY while some bound user is still calibrating (its avatars keep their rest pose)
- *  and SUCCESS once all are posed. No allocation once every user is calibrated. */
+ *  and SUCCESS once all are posed. No allocation once every user is calibrated.
+ *  Errors: HANDLE_INVALID (the tracker was destroyed); a calibration that fails (e.g. no frame of
+ *  the window shows the user standing) returns its error naming the user, and that user's window
+ *  starts again with the next update (the only state a failed call changes). */
 COMOCAP_API comocap_result comocap_retarget_update(comocap_retarget retarget);
 
 /** A bound user's solved joint positions in the room (3 doubles per comocap_human_bone, the
