@@ -210,25 +210,25 @@ DecodeError Ingest::offer_datagram(const void* data, size_t size, int64_t arriva
 }
 
 template <typename Get>
-bool Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arrival_ns, Get&& get) {
+Ingest::Offer Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arrival_ns, Get&& get) {
   std::unique_lock<std::mutex> lock(mutex_);
   Slot* slot = slot_for(sender);
   if (!slot) {
     lock.unlock();
     unknown_sender_.fetch_add(n, std::memory_order_relaxed);
-    return false;
+    return Offer::UnknownSender;
   }
   slot->received.fetch_add(n, std::memory_order_relaxed);
   if (ring_.size() - count_ < n) {
     // Overflow policy: the newest datagram is dropped whole and not marked as seen (a resend
     // may still come in); what is queued stays.
     slot->queue_overflows.fetch_add(n, std::memory_order_relaxed);
-    return false;
+    return Offer::QueueFull;
   }
   const int fresh = slot->mark(sequence);
   if (fresh <= 0) {
     (fresh == 0 ? slot->duplicate : slot->late).fetch_add(n, std::memory_order_relaxed);
-    return false;
+    return fresh == 0 ? Offer::Duplicate : Offer::TooOld;
   }
   const bool was_empty = count_ == 0;
   size_t at = (head_ + count_) % ring_.size();
@@ -245,7 +245,7 @@ bool Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arriv
   count_ += n;
   lock.unlock();
   if (was_empty) nonempty_.notify_one();
-  return true;
+  return Offer::Queued;
 }
 
 void Ingest::offer_oversized() {
@@ -253,9 +253,9 @@ void Ingest::offer_oversized() {
   unattributed_malformed_.fetch_add(1, std::memory_order_relaxed);
 }
 
-bool Ingest::offer_records(uint32_t sender, uint32_t sequence, const RangeMeasurement* records,
-                           size_t count, int64_t arrival_ns) {
-  if (count > ring_.size()) return false;
+Ingest::Offer Ingest::offer_records(uint32_t sender, uint32_t sequence, const RangeMeasurement* records,
+                                    size_t count, int64_t arrival_ns) {
+  if (count > ring_.size()) return Offer::QueueFull;
   return enqueue(sender, sequence, count, arrival_ns, [records](size_t i) { return records[i]; });
 }
 

@@ -121,8 +121,8 @@ class Ingest {
   // A datagram the socket reported as longer than the receive buffer.
   void offer_oversized();
   // Records decoded elsewhere (the C API's push, a file). Same dedup and queue rules.
-  // Returns false when dropped (unknown sender, duplicate, queue full).
-  bool offer_records(uint32_t sender, uint32_t sequence, const RangeMeasurement* records,
+  enum class Offer { Queued, UnknownSender, Duplicate, TooOld, QueueFull };
+  Offer offer_records(uint32_t sender, uint32_t sequence, const RangeMeasurement* records,
                      size_t count, int64_t arrival_ns = 0);
   // The last clock packet seen (sender, info); false when none.
   bool last_clock(uint32_t* sender, ClockInfo* info) const;
@@ -155,7 +155,7 @@ class Ingest {
   explicit Ingest(const IngestConfig& config);
   Slot* slot_for(uint32_t sender);  // producer lock held
   template <typename Get>
-  bool enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arrival_ns, Get&& get);
+  Offer enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arrival_ns, Get&& get);
   void release(const QueuedRecord& r, RecordSink* sink, size_t* applied);
   void apply_one(const QueuedRecord& r, RecordSink* sink, size_t* applied);
   void close_open(RecordSink* sink, size_t* applied);
