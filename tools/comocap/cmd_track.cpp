@@ -11,6 +11,7 @@
 #include "command.hpp"
 #include "core/rig.hpp"
 #include "filter/tracker.hpp"
+#include "io/crc32.hpp"
 #include "io/recording.hpp"
 #include "io/source.hpp"
 
@@ -130,6 +131,11 @@ int run_track(const TrackOptions& o) {
       if (ss.received || ss.malformed) doc["senders"].push_back(stats_json(ss));
     }
     doc["tracker_time"] = tracker->time();
+    // The same fingerprint `comocap replay` prints: equal values mean bit-identical estimates.
+    uint32_t crc = io::crc32(tracker->state().data(), sizeof(double) * static_cast<size_t>(tracker->state().size()));
+    crc = io::crc32(tracker->covariance().data(),
+                    sizeof(double) * static_cast<size_t>(tracker->covariance().size()), crc);
+    doc["state_crc32"] = crc;
     doc["body_transceivers_tracked"] = initialised;
     if (recorder) {
       doc["recording"] = {{"path", o.record}, {"chunks", recorder->chunks_written()},
