@@ -12,6 +12,11 @@
 #include <fstream>
 #include <thread>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
@@ -113,12 +118,125 @@ DecodeResult bench_decode(const Scene& scene, const std::vector<std::vector<unsi
   return {static_cast<double>(records) / decode_s, static_cast<double>(records) / crc_s};
 }
 
+// One encoded frame per entry: each transceiver's datagram, back to back.
+struct Frames {
+  std::vector<std::vector<unsigned char>> bytes;
+  std::vector<uint64_t> records;
+  size_t slots = 0;
+};
+
+// The datagrams are encoded before the run, so the sender (not what is measured) uses little CPU.
+Frames prepare_frames(const Scene& scene, int frames) {
+  Frames fr;
+  fr.bytes.resize(static_cast<size_t>(frames));
+  fr.records.assign(static_cast<size_t>(frames), 0);
+  fr.slots = scene.session.body_ids().size();
+  std::vector<comocap::RangeMeasurement> r;
+  for (int f = 1; f <= frames; ++f) {
+    for (size_t i = 0; i < fr.slots; ++i) {
+      r.clear();
+      scene.session.sender_ranges(f, i, &r);
+      io::encode_ranges(scene.session.body_ids()[i], static_cast<uint32_t>(f), r.data(), r.size(),
+                        &fr.bytes[static_cast<size_t>(f - 1)]);
+      fr.records[static_cast<size_t>(f - 1)] += r.size();
+    }
+  }
+  return fr;
+}
+
+// Sends every frame at `rate`. Burst: a frame's datagrams all at its start; otherwise each
+// transceiver in its own time slot of the frame, as time-division transceiver networks transmit.
+// Returns the records sent.
+uint64_t send_frames(const Frames& fr, io::UdpSender* tx, double rate, bool burst) {
+  uint64_t sent = 0;
+  const auto start = Clock::now();
+  for (size_t f = 0; f < fr.bytes.size(); ++f) {
+    const auto& bytes = fr.bytes[f];
+    size_t at = 0;
+    bool ok = true;
+    for (size_t slot = 0; at < bytes.size(); ++slot) {
+      const double when = (static_cast<double>(f + 1) + (burst ? 0.0 : static_cast<double>(slot) / fr.slots)) / rate;
+      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(when)));
+      uint32_t payload;
+      std::memcpy(&payload, bytes.data() + at + 20, 4);
+      const size_t n = io::kPacketOverhead + payload;
+      ok = tx->send(bytes.data() + at, n) && ok;
+      at += n;
+    }
+    if (ok) sent += fr.records[f];
+  }
+  return sent;
+}
+
+// The same traffic into a bare blocking socket that only reads the kernel timestamp: what this
+// machine's scheduling and loopback cost at best, the baseline for the ingest's latency.
+double baseline_p99_us(const Scene& scene, double seconds, bool burst, double* p50_us) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  const int on = 1, big = 8 << 20;
+  ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &big, sizeof big);
+  timeval tv{0, 100000};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+    ::close(fd);
+    return 0.0;
+  }
+  std::unique_ptr<io::UdpSender> tx;
+  if (!io::UdpSender::create({"127.0.0.1", ntohs(addr.sin_port)}, &tx).is_ok()) {
+    ::close(fd);
+    return 0.0;
+  }
+  const int frames = static_cast<int>(seconds * 120.0);
+  const Frames fr = prepare_frames(scene, frames);
+  std::vector<int64_t> latency;
+  latency.reserve(static_cast<size_t>(frames) * fr.slots + 16);
+  std::atomic<bool> done{false};
+  std::thread rx([&] {
+    std::vector<unsigned char> buf(65536);
+    alignas(cmsghdr) unsigned char control[256];
+    while (true) {
+      iovec iov{buf.data(), buf.size()};
+      msghdr m{};
+      m.msg_iov = &iov;
+      m.msg_iovlen = 1;
+      m.msg_control = control;
+      m.msg_controllen = sizeof control;
+      const ssize_t n = ::recvmsg(fd, &m, 0);
+      if (n < 0) {
+        if (done) break;
+        continue;
+      }
+      const int64_t now = io::realtime_ns();
+      for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+          timespec ts;
+          std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+          if (latency.size() < latency.capacity()) {
+            latency.push_back(now - (static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec));
+          }
+        }
+      }
+    }
+  });
+  send_frames(fr, tx.get(), 120.0, burst);
+  done = true;
+  rx.join();
+  ::close(fd);
+  *p50_us = percentile(latency, 0.50) / 1000.0;
+  return percentile(latency, 0.99) / 1000.0;
+}
+
 struct UdpResult {
   double records_per_s = 0, p50_us = 0, p99_us = 0, max_us = 0;
   uint64_t sent = 0, applied = 0, lost = 0, kernel_drops = 0, datagrams = 0;
 };
 
-UdpResult bench_udp(const Scene& scene, double seconds) {
+UdpResult bench_udp(const Scene& scene, double seconds, bool burst) {
   UdpResult res;
   io::IngestConfig ic;
   ic.mode = io::ApplyMode::Push;  // lowest latency: the engine advances on its own frame clock
@@ -146,38 +264,9 @@ UdpResult bench_udp(const Scene& scene, double seconds) {
   in->set_latency_log(&latency);
   std::atomic<bool> done{false};
   std::atomic<uint64_t> sent_records{0};
-  // The datagrams are encoded before the run, so the sender (not what is measured) uses little CPU.
-  std::vector<std::vector<unsigned char>> frame_bytes(static_cast<size_t>(frames));
-  std::vector<uint64_t> frame_records(static_cast<size_t>(frames), 0);
-  std::vector<size_t> frame_offsets;
-  {
-    std::vector<comocap::RangeMeasurement> r;
-    for (int f = 1; f <= frames; ++f) {
-      auto& bytes = frame_bytes[static_cast<size_t>(f - 1)];
-      for (size_t i = 0; i < scene.session.body_ids().size(); ++i) {
-        r.clear();
-        scene.session.sender_ranges(f, i, &r);
-        io::encode_ranges(scene.session.body_ids()[i], static_cast<uint32_t>(f), r.data(), r.size(), &bytes);
-        frame_records[static_cast<size_t>(f - 1)] += r.size();
-      }
-    }
-  }
+  const Frames fr = prepare_frames(scene, frames);
   std::thread sender([&] {
-    const auto start = Clock::now();
-    for (int f = 1; f <= frames; ++f) {
-      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(f / rate)));
-      const auto& bytes = frame_bytes[static_cast<size_t>(f - 1)];
-      size_t at = 0;
-      bool ok = true;
-      while (at < bytes.size()) {
-        uint32_t payload;
-        std::memcpy(&payload, bytes.data() + at + 20, 4);
-        const size_t n = io::kPacketOverhead + payload;
-        ok = tx->send(bytes.data() + at, n) && ok;
-        at += n;
-      }
-      if (ok) sent_records += frame_records[static_cast<size_t>(f - 1)];
-    }
+    sent_records = send_frames(fr, tx.get(), rate, burst);
     done = true;
   });
   ValidatingSink sink(scene.tracker.get());
@@ -206,7 +295,7 @@ UdpResult bench_udp(const Scene& scene, double seconds) {
   return res;
 }
 
-int run_bench_io(const std::string& json_path, int runs, double udp_seconds) {
+int run_bench_io(const std::string& json_path, int runs, double udp_seconds, bool burst) {
   io::SyntheticConfig c;
   c.users = 8;
   c.per_user = 13;
@@ -225,10 +314,10 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds) {
     std::printf("  decode run %d: %.2f M records/s (CRC-32 alone: %.2f M records/s)\n", r + 1, d.records_per_s / 1e6,
                 d.crc_records_per_s / 1e6);
   }
-  std::vector<double> rps, p50, p99, mx;
+  std::vector<double> rps, p50, p99, mx, b50, b99;
   uint64_t lost = 0, drops = 0, sent = 0;
   for (int r = 0; r < runs; ++r) {
-    const UdpResult u = bench_udp(scene, udp_seconds);
+    const UdpResult u = bench_udp(scene, udp_seconds, burst);
     rps.push_back(u.records_per_s);
     p50.push_back(u.p50_us);
     p99.push_back(u.p99_us);
@@ -236,6 +325,12 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds) {
     lost += u.lost;
     drops += u.kernel_drops;
     sent += u.sent;
+    double base50 = 0;
+    const double base99 = baseline_p99_us(scene, udp_seconds, burst, &base50);
+    b50.push_back(base50);
+    b99.push_back(base99);
+    std::printf("  baseline run %d (bare blocking socket, same traffic): p50 %.1f us, p99 %.1f us\n", r + 1, base50,
+                base99);
     std::printf("  udp run %d: %llu records sent, %llu applied, %llu lost, %.0f records/s, latency p50 %.1f us, "
                 "p99 %.1f us, max %.1f us\n",
                 r + 1, static_cast<unsigned long long>(u.sent), static_cast<unsigned long long>(u.applied),
@@ -250,6 +345,9 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds) {
   doc["udp_latency_p99_us"] = median(p99);
   doc["udp_latency_max_us"] = median(mx);
   doc["udp_lost"] = lost;
+  doc["udp_baseline_latency_p50_us"] = median(b50);
+  doc["udp_baseline_latency_p99_us"] = median(b99);
+  doc["udp_latency_p99_vs_baseline_ratio"] = median(b99) > 0 ? median(p99) / median(b99) : 0.0;
   doc["udp_sent"] = sent;
   doc["udp_kernel_drops"] = drops;
   doc["runs"] = runs;
@@ -259,6 +357,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds) {
     if (la >> one) doc["loadavg_1min_at_end"] = one;  // other work on the machine shows in the tail
   }
   doc["udp_seconds_per_run"] = udp_seconds;
+  doc["udp_sending"] = burst ? "burst: all 104 datagrams of a frame at its start" : "slotted: 104 datagrams spread over each frame";
   doc["scene"] = {{"users", 8}, {"transceivers_per_user", 13}, {"anchors", 4}, {"rate_hz", 120},
                   {"records_per_frame", scene.session.ranges_per_frame()}};
   doc["decode_runs_records_per_s"] = dec;
@@ -283,12 +382,15 @@ const comocap::tool::Register kBenchIo("bench", "io", "I/O speed: decode through
                                          auto json = std::make_shared<std::string>();
                                          auto runs = std::make_shared<int>(5);
                                          auto secs = std::make_shared<double>(2.0);
+                                         auto burst = std::make_shared<bool>(false);
+                                         app.add_flag("--burst", *burst,
+                                                      "send each frame's 104 datagrams at once, not in time slots");
                                          app.add_option("--json", *json, "write the figures here");
                                          app.add_option("--runs", *runs, "runs of each part (median reported)")
                                              ->check(CLI::Range(1, 20));
                                          app.add_option("--udp-seconds", *secs, "length of each UDP run")
                                              ->check(CLI::Range(0.5, 30.0));
-                                         return std::function<int()>([=] { return run_bench_io(*json, *runs, *secs); });
+                                         return std::function<int()>([=] { return run_bench_io(*json, *runs, *secs, *burst); });
                                        });
 
 }  // namespace
