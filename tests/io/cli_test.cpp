@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "io/recording.hpp"
@@ -77,6 +78,40 @@ TEST_F(Cli, ReplayReportsErrorAgainstTruthAndIsRepeatable) {
   EXPECT_EQ(ja["state_crc32"], js["state_crc32"]);  // track of the file = replay, bit for bit
   EXPECT_EQ(js["totals"]["applied"].get<size_t>(), records);
   for (const auto& p : {rec, a, b, st}) std::remove(p.c_str());
+}
+
+// A simulated session streamed live over loopback to `comocap track`, and the same session
+// recorded: tracking either gives the same estimates bit for bit.
+TEST_F(Cli, SimulatedStreamTrackedLiveEqualsItsRecording) {
+  const std::string rig = temp_path("sim_rig.json"), rec = temp_path("sim.cmrec"), err = temp_path("track.err");
+  const std::string live = temp_path("live.json"), replay = temp_path("replay.json");
+  ASSERT_EQ(run("sim --duration 0.5 --record " + rec + " --rig-out " + rig), 0);
+  const std::string track = kTool + " track --source udp://127.0.0.1:0 --rig " + rig + " --stats-json " + live +
+                            " --duration 6 > /dev/null 2> " + err + " &";
+  ASSERT_EQ(std::system(track.c_str()), 0);
+  int port = 0;
+  for (int i = 0; i < 100 && port == 0; ++i) {
+    usleep(50000);
+    std::ifstream in(err);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = text.find("(port ");
+    if (at != std::string::npos) port = std::atoi(text.c_str() + at + 6);
+  }
+  ASSERT_GT(port, 0);
+  ASSERT_EQ(run("sim --duration 0.5 --send udp://127.0.0.1:" + std::to_string(port)), 0);
+  ASSERT_EQ(run("replay " + rec + " --json " + replay), 0);
+  nlohmann::json jl;
+  for (int i = 0; i < 200 && (jl.is_null() || jl.is_discarded()); ++i) {  // track writes at the end
+    usleep(50000);
+    if (::access(live.c_str(), R_OK) == 0) jl = load(live);
+  }
+  ASSERT_TRUE(jl.is_object());
+  const auto jr = load(replay);
+  EXPECT_EQ(jl["totals"]["applied"], jr["applied"]);
+  EXPECT_EQ(jl["totals"]["late"].get<int>(), 0);
+  EXPECT_EQ(jl["state_crc32"], jr["state_crc32"]);
+  EXPECT_LT(jr["truth"]["rms_m"].get<double>(), 0.02);
+  for (const auto& p : {rig, rec, err, live, replay}) std::remove(p.c_str());
 }
 
 TEST_F(Cli, BadInputsExitWithCodeTwo) {
