@@ -178,7 +178,9 @@ double baseline_p99_us(const Scene& scene, double seconds, bool burst, double* p
   socklen_t len = sizeof addr;
   const int on = 1, big = 8 << 20;
   ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &big, sizeof big);
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &big, sizeof big) != 0) {
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &big, sizeof big);  // as UdpReceiver does
+  }
   timeval tv{0, 100000};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
@@ -234,6 +236,8 @@ double baseline_p99_us(const Scene& scene, double seconds, bool burst, double* p
 struct UdpResult {
   double records_per_s = 0, p50_us = 0, p99_us = 0, max_us = 0;
   uint64_t sent = 0, applied = 0, lost = 0, kernel_drops = 0, datagrams = 0;
+  int receive_buffer = 0;
+  uint64_t queue_overflows = 0;
 };
 
 UdpResult bench_udp(const Scene& scene, double seconds, bool burst) {
@@ -278,7 +282,7 @@ UdpResult bench_udp(const Scene& scene, double seconds, bool burst) {
     in->drain(&sink);
     if (done && settle == Clock::time_point{}) settle = Clock::now();
     if (done && sink.applied >= sent_records) break;
-    if (done && Clock::now() - settle > std::chrono::milliseconds(500)) break;  // the rest is lost
+    if (done && Clock::now() - settle > std::chrono::seconds(3)) break;  // the rest is lost
   }
   sender.join();
   in->flush(&sink);
@@ -288,7 +292,9 @@ UdpResult bench_udp(const Scene& scene, double seconds, bool burst) {
   res.lost = res.sent > res.applied ? res.sent - res.applied : 0;
   res.records_per_s = static_cast<double>(res.applied) / elapsed;
   res.kernel_drops = rx->kernel_drops();
+  res.receive_buffer = rx->receive_buffer_bytes();
   res.datagrams = in->totals().datagrams;
+  res.queue_overflows = in->totals().all.queue_overflows;
   res.p50_us = percentile(latency, 0.50) / 1000.0;
   res.p99_us = percentile(latency, 0.99) / 1000.0;
   res.max_us = latency.empty() ? 0.0 : static_cast<double>(*std::max_element(latency.begin(), latency.end())) / 1000.0;
@@ -315,7 +321,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
                 d.crc_records_per_s / 1e6);
   }
   std::vector<double> rps, p50, p99, mx, b50, b99;
-  uint64_t lost = 0, drops = 0, sent = 0;
+  uint64_t lost = 0, drops = 0, sent = 0, overflows = 0;
   for (int r = 0; r < runs; ++r) {
     const UdpResult u = bench_udp(scene, udp_seconds, burst);
     rps.push_back(u.records_per_s);
@@ -332,9 +338,13 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
     std::printf("  baseline run %d (bare blocking socket, same traffic): p50 %.1f us, p99 %.1f us\n", r + 1, base50,
                 base99);
     std::printf("  udp run %d: %llu records sent, %llu applied, %llu lost, %.0f records/s, latency p50 %.1f us, "
-                "p99 %.1f us, max %.1f us\n",
+                "p99 %.1f us, max %.1f us, %llu datagrams dropped by the kernel (receive buffer %d bytes), "
+                "%llu records dropped by a full queue\n",
                 r + 1, static_cast<unsigned long long>(u.sent), static_cast<unsigned long long>(u.applied),
-                static_cast<unsigned long long>(u.lost), u.records_per_s, u.p50_us, u.p99_us, u.max_us);
+                static_cast<unsigned long long>(u.lost), u.records_per_s, u.p50_us, u.p99_us, u.max_us,
+                static_cast<unsigned long long>(u.kernel_drops), u.receive_buffer,
+                static_cast<unsigned long long>(u.queue_overflows));
+    overflows += u.queue_overflows;
   }
   nlohmann::json doc;
   doc["decode_records_per_s"] = median(dec);
@@ -350,6 +360,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
   doc["udp_latency_p99_vs_baseline_ratio"] = median(b99) > 0 ? median(p99) / median(b99) : 0.0;
   doc["udp_sent"] = sent;
   doc["udp_kernel_drops"] = drops;
+  doc["udp_queue_overflows"] = overflows;
   doc["runs"] = runs;
   {
     std::ifstream la("/proc/loadavg");

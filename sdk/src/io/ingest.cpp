@@ -313,9 +313,15 @@ size_t Ingest::drain(RecordSink* sink, size_t max_records) {
         continue;
       }
     }
+    if (r.m.time > newest_seen_) newest_seen_ = r.m.time;
+    if (heap_.empty() && r.m.time <= newest_seen_ - config_.reorder_window) {
+      // Nothing earlier is waiting and the window has passed: no need to go through the heap
+      // (the common case of an in-order stream; stepped mode still sorts each timestamp).
+      release(r, sink, &applied);
+      continue;
+    }
     heap_.push_back(r);
     std::push_heap(heap_.begin(), heap_.end(), heap_greater);
-    if (r.m.time > newest_seen_) newest_seen_ = r.m.time;
   }
   const double threshold = newest_seen_ - config_.reorder_window;
   while (!heap_.empty() && heap_.front().m.time <= threshold) {

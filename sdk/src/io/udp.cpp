@@ -88,8 +88,11 @@ Status UdpReceiver::create(const Endpoint& where, Ingest* ingest, std::unique_pt
   ::freeaddrinfo(ai);
   if (fd < 0) return {COMOCAP_ERROR_NETWORK, name + ": cannot bind: " + why};
   // A large receive buffer absorbs bursts while the thread is descheduled (the kernel caps it).
+  // (SO_RCVBUFFORCE passes the system limit when the process may; otherwise the kernel caps it.)
   const int want = 8 << 20;
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &want, sizeof want);
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &want, sizeof want) != 0) {
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &want, sizeof want);
+  }
   const int on = 1;
   ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
   ::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
@@ -110,6 +113,13 @@ UdpReceiver::~UdpReceiver() {
   stop_.store(true);
   if (thread_.joinable()) thread_.join();
   if (fd_ >= 0) ::close(fd_);
+}
+
+int UdpReceiver::receive_buffer_bytes() const {
+  int size = 0;
+  socklen_t len = sizeof size;
+  ::getsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &size, &len);
+  return size;
 }
 
 uint64_t UdpReceiver::kernel_drops() const { return kernel_drops_.load(std::memory_order_relaxed); }

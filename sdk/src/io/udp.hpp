@@ -28,7 +28,8 @@ class UdpReceiver {
   static Status create(const Endpoint& where, Ingest* ingest, std::unique_ptr<UdpReceiver>* out);
   ~UdpReceiver();  // stops and joins the thread (within ~20 ms)
   uint16_t local_port() const { return port_; }
-  uint64_t kernel_drops() const;  // datagrams the socket buffer dropped (SO_RXQ_OVFL), if reported
+  uint64_t kernel_drops() const;
+  int receive_buffer_bytes() const;  // as the kernel granted it  // datagrams the socket buffer dropped (SO_RXQ_OVFL), if reported
 
  private:
   UdpReceiver() = default;
