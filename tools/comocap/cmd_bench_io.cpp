@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <thread>
@@ -41,6 +42,18 @@ double percentile(std::vector<int64_t>& v, double q) {
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1)));
   std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
   return static_cast<double>(v[k]);
+}
+
+// The latency distribution at 1000 quantiles (us), for the plot.
+std::vector<double> quantiles_us(std::vector<int64_t> v) {
+  std::vector<double> q;
+  if (v.empty()) return q;
+  std::sort(v.begin(), v.end());
+  for (int i = 0; i < 1000; ++i) {
+    const size_t k = std::min(v.size() - 1, static_cast<size_t>((i + 0.5) / 1000.0 * static_cast<double>(v.size())));
+    q.push_back(static_cast<double>(v[k]) / 1000.0);
+  }
+  return q;
 }
 
 // Validates each record as the filter would (Tracker::check_range) and counts it. The filter's
@@ -170,7 +183,7 @@ uint64_t send_frames(const Frames& fr, io::UdpSender* tx, double rate, bool burs
 
 // The same traffic into a bare blocking socket that only reads the kernel timestamp: what this
 // machine's scheduling and loopback cost at best, the baseline for the ingest's latency.
-double baseline_p99_us(const Scene& scene, double seconds, bool burst, double* p50_us) {
+double baseline_p99_us(const Scene& scene, double seconds, bool burst, double* p50_us, std::vector<double>* q) {
   const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
@@ -230,6 +243,7 @@ double baseline_p99_us(const Scene& scene, double seconds, bool burst, double* p
   rx.join();
   ::close(fd);
   *p50_us = percentile(latency, 0.50) / 1000.0;
+  *q = quantiles_us(latency);
   return percentile(latency, 0.99) / 1000.0;
 }
 
@@ -238,6 +252,7 @@ struct UdpResult {
   uint64_t sent = 0, applied = 0, lost = 0, kernel_drops = 0, datagrams = 0;
   int receive_buffer = 0;
   uint64_t queue_overflows = 0;
+  std::vector<double> quantiles;
 };
 
 UdpResult bench_udp(const Scene& scene, double seconds, bool burst) {
@@ -295,13 +310,36 @@ UdpResult bench_udp(const Scene& scene, double seconds, bool burst) {
   res.receive_buffer = rx->receive_buffer_bytes();
   res.datagrams = in->totals().datagrams;
   res.queue_overflows = in->totals().all.queue_overflows;
+  res.quantiles = quantiles_us(latency);
   res.p50_us = percentile(latency, 0.50) / 1000.0;
   res.p99_us = percentile(latency, 0.99) / 1000.0;
   res.max_us = latency.empty() ? 0.0 : static_cast<double>(*std::max_element(latency.begin(), latency.end())) / 1000.0;
   return res;
 }
 
-int run_bench_io(const std::string& json_path, int runs, double udp_seconds, bool burst) {
+// The latency distributions of the last run, ingest and bare socket, as a gnuplot PNG.
+void plot_latency(const std::string& png, const std::vector<double>& ingest, const std::vector<double>& base) {
+  const std::string dat = png + ".dat", gp = png + ".gp";
+  {
+    std::ofstream d(dat);
+    d << "# quantile ingest_us baseline_us\n";
+    for (size_t i = 0; i < ingest.size() && i < base.size(); ++i) {
+      d << (i + 0.5) / 1000.0 << " " << std::max(ingest[i], 0.1) << " " << std::max(base[i], 0.1) << "\n";
+    }
+  }
+  std::ofstream g(gp);
+  g << "set terminal pngcairo size 800,480 font 'sans,10'\nset output '" << png << "'\n"
+    << "set logscale x\nset xlabel 'latency, kernel arrival to record handed to the filter (us)'\n"
+    << "set ylabel 'fraction of records'\nset key bottom right\nset grid\n"
+    << "set title 'UDP loopback, 8 users x 13 transceivers at 120 Hz (last run)'\n"
+    << "set arrow from 1000, graph 0 to 1000, graph 1 nohead dt 2 lc rgb 'red'\n"
+    << "plot '" << dat << "' using 2:1 with lines lw 2 title 'comocap ingest', '" << dat
+    << "' using 3:1 with lines lw 2 title 'bare blocking socket (baseline)'\n";
+  g.close();
+  if (std::system(("gnuplot '" + gp + "'").c_str()) != 0) std::fprintf(stderr, "bench io: gnuplot failed on %s\n", gp.c_str());
+}
+
+int run_bench_io(const std::string& json_path, int runs, double udp_seconds, bool burst, const std::string& png) {
   io::SyntheticConfig c;
   c.users = 8;
   c.per_user = 13;
@@ -320,7 +358,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
     std::printf("  decode run %d: %.2f M records/s (CRC-32 alone: %.2f M records/s)\n", r + 1, d.records_per_s / 1e6,
                 d.crc_records_per_s / 1e6);
   }
-  std::vector<double> rps, p50, p99, mx, b50, b99;
+  std::vector<double> rps, p50, p99, mx, b50, b99, base_q, ingest_q;
   uint64_t lost = 0, drops = 0, sent = 0, overflows = 0;
   for (int r = 0; r < runs; ++r) {
     const UdpResult u = bench_udp(scene, udp_seconds, burst);
@@ -332,7 +370,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
     drops += u.kernel_drops;
     sent += u.sent;
     double base50 = 0;
-    const double base99 = baseline_p99_us(scene, udp_seconds, burst, &base50);
+    const double base99 = baseline_p99_us(scene, udp_seconds, burst, &base50, &base_q);
     b50.push_back(base50);
     b99.push_back(base99);
     std::printf("  baseline run %d (bare blocking socket, same traffic): p50 %.1f us, p99 %.1f us\n", r + 1, base50,
@@ -345,6 +383,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
                 static_cast<unsigned long long>(u.kernel_drops), u.receive_buffer,
                 static_cast<unsigned long long>(u.queue_overflows));
     overflows += u.queue_overflows;
+    ingest_q = u.quantiles;
   }
   nlohmann::json doc;
   doc["decode_records_per_s"] = median(dec);
@@ -377,6 +416,7 @@ int run_bench_io(const std::string& json_path, int runs, double udp_seconds, boo
   std::printf("median of %d: decode %.2f M records/s (%.2fx the CRC-only pass), udp %.0f records/s, p50 %.1f us, p99 %.1f us, lost %llu\n",
               runs, median(dec) / 1e6, median(dec) / median(crc), median(rps), median(p50), median(p99),
               static_cast<unsigned long long>(lost));
+  if (!png.empty()) plot_latency(png, ingest_q, base_q);
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     if (!out) {
@@ -394,6 +434,8 @@ const comocap::tool::Register kBenchIo("bench", "io", "I/O speed: decode through
                                          auto runs = std::make_shared<int>(5);
                                          auto secs = std::make_shared<double>(2.0);
                                          auto burst = std::make_shared<bool>(false);
+                                         auto png = std::make_shared<std::string>();
+                                         app.add_option("--plot", *png, "draw the latency distributions (gnuplot PNG)");
                                          app.add_flag("--burst", *burst,
                                                       "send each frame's 104 datagrams at once, not in time slots");
                                          app.add_option("--json", *json, "write the figures here");
@@ -401,7 +443,7 @@ const comocap::tool::Register kBenchIo("bench", "io", "I/O speed: decode through
                                              ->check(CLI::Range(1, 20));
                                          app.add_option("--udp-seconds", *secs, "length of each UDP run")
                                              ->check(CLI::Range(0.5, 30.0));
-                                         return std::function<int()>([=] { return run_bench_io(*json, *runs, *secs, *burst); });
+                                         return std::function<int()>([=] { return run_bench_io(*json, *runs, *secs, *burst, *png); });
                                        });
 
 }  // namespace
