@@ -168,6 +168,29 @@ TEST(Ingest, OpenSenderListLearnsSendersUpToItsCapacity) {
   EXPECT_EQ(in->totals().unknown_sender, 1u);
 }
 
+TEST(Ingest, ClockRigAndTruthPacketsAreCountedNotApplied) {
+  auto in = make_ingest({7});
+  std::vector<unsigned char> d;
+  encode_clock(7, 1, {100.0, -0.5, 3.0}, &d);
+  EXPECT_EQ(in->offer_datagram(d.data(), d.size()), DecodeError::None);
+  d.clear();
+  const TruthRecord t{0.1, 100, Vec3(1, 2, 3)};
+  encode_truth(7, 2, &t, 1, &d);
+  in->offer_datagram(d.data(), d.size());
+  d.clear();
+  encode_rig(7, 3, "{}", &d);
+  in->offer_datagram(d.data(), d.size());
+  CollectingSink sink;
+  in->flush(&sink);
+  EXPECT_TRUE(sink.applied.empty());
+  EXPECT_EQ(in->totals().other_packets, 3u);
+  uint32_t sender = 0;
+  ClockInfo clock;
+  ASSERT_TRUE(in->last_clock(&sender, &clock));
+  EXPECT_EQ(sender, 7u);
+  EXPECT_EQ(clock.offset, -0.5);
+}
+
 TEST(Ingest, BadConfigIsRefused) {
   std::unique_ptr<Ingest> in;
   IngestConfig c;

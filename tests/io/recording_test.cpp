@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <thread>
 
 #include "io/source.hpp"
 #include "io_helpers.hpp"
@@ -191,6 +192,37 @@ TEST(Recording, ReplayIsBitIdenticalToTheLiveRunEveryTime) {
     EXPECT_EQ(src->ingest().totals().all.applied, testing::record_count(clean));
     testing::expect_identical(*live, *replayed);
   }
+  std::remove(path.c_str());
+}
+
+TEST(Recording, RealtimeReplayIsPacedByTheTimestamps) {
+  SyntheticSession s({});
+  const auto clean = testing::session_datagrams(s, 60);  // 0.5 s at 120 Hz
+  const std::string path = temp_path("paced.cmrec");
+  {
+    std::unique_ptr<RecordingWriter> w;
+    ASSERT_TRUE(RecordingWriter::create(path, s.rig(), RecorderConfig(), &w).is_ok());
+    std::vector<RangeMeasurement> r;
+    for (int f = 1; f <= 60; ++f) {
+      r.clear();
+      for (size_t i = 0; i < s.body_ids().size(); ++i) s.sender_ranges(f, i, &r);
+      for (const auto& m : r) w->add_range(m);
+      w->flush();  // one chunk per frame, so pacing has chunks to hold back
+    }
+  }
+  SourceConfig sc;
+  sc.realtime = true;
+  std::unique_ptr<Source> src;
+  ASSERT_TRUE(Source::create("file://" + path, sc, &src).is_ok());
+  testing::CollectingSink sink;
+  const auto start = std::chrono::steady_clock::now();
+  size_t first = 0;
+  ASSERT_EQ(src->drain(&sink, 0, &first), COMOCAP_SUCCESS);
+  EXPECT_LT(first, testing::record_count(clean) / 2);  // not everything at once
+  while (src->drain(&sink, 0, nullptr) == COMOCAP_SUCCESS) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GE(wall, (59.0 / 120.0) * 0.95);  // never faster than the timestamps
+  EXPECT_EQ(sink.applied.size(), testing::record_count(clean));
   std::remove(path.c_str());
 }
 
