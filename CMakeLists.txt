@@ -36,7 +36,8 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 # Warnings for the project's own code only; third-party headers come in as system includes.
 add_library(comocap_warnings INTERFACE)
 target_compile_options(comocap_warnings INTERFACE
-  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wno-psabi>
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>
+  $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CXX_COMPILER_ID:GNU>>:-Wshadow=local -Wno-psabi>
   $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -Wpedantic>)
 if(COMOCAP_ARCH)
   add_compile_options(-march=${COMOCAP_ARCH})

@@ -1,14 +1,12 @@
 // libFuzzer target: the datagram decoder and the ingest path behind it (dedup, queue, ordering).
-// The io sources are compiled into this target so that libFuzzer's coverage instrumentation
-// reaches them (the comocap_core library itself is built without it); the linker then takes no
-// copy of them from comocap_core.
+// Fuzz builds compile the whole library with coverage instrumentation (COMOCAP_FUZZ).
 #include <cstdint>
 #include <cstdlib>
 #include <memory>
 
-#include "../../sdk/src/io/crc32.cpp"
-#include "../../sdk/src/io/ingest.cpp"
-#include "../../sdk/src/io/wire.cpp"
+#include "io/crc32.hpp"
+#include "io/ingest.hpp"
+#include "io/wire.hpp"
 
 namespace {
 

@@ -1,11 +1,11 @@
 // libFuzzer target: the recording reader (chunk framing, resynchronisation after corruption, rig
-// JSON). The io sources are compiled in for coverage (see fuzz_datagram.cpp).
+// JSON). Fuzz builds compile the whole library with coverage instrumentation (COMOCAP_FUZZ).
 #include <cstdint>
 #include <cstdlib>
 
-#include "../../sdk/src/io/crc32.cpp"
-#include "../../sdk/src/io/recording.cpp"
-#include "../../sdk/src/io/wire.cpp"
+#include "io/crc32.hpp"
+#include "io/recording.hpp"
+#include "io/wire.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace comocap::io;
