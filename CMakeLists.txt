@@ -79,18 +79,20 @@ add_library(comocap_api_static STATIC ${COMOCAP_API_SOURCES})
 target_link_libraries(comocap_api_static PUBLIC comocap_core PRIVATE comocap_warnings)
 
 # ---- the renderer (OpenGL 3.3 core; OSMesa off-screen, GLFW window) --------------------------
+# The renderer calls no gl* symbol directly: each context loads its own entry points (OSMesa's
+# GetProcAddress, glfwGetProcAddress), and libOSMesa is opened with dlopen at run time. So neither
+# libGL nor libOSMesa is on the link line and the OSMesa/GLVND link-order trap cannot happen
+# (docs/renderer.md); a machine without OSMesa gets COMOCAP_ERROR_GL_CONTEXT, not a loader error.
 if(COMOCAP_BUILD_RENDER)
-  pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
   find_package(glfw3 3.3 REQUIRED CONFIG)
-  find_package(OpenGL REQUIRED COMPONENTS OpenGL)
+  find_path(COMOCAP_GLCOREARB_DIR GL/glcorearb.h REQUIRED)
   file(GLOB COMOCAP_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/render/*.cpp)
   if(COMOCAP_RENDER_SOURCES)
     add_library(comocap_render STATIC ${COMOCAP_RENDER_SOURCES})
-    # OSMesa must come before libGL on the link line (see docs/renderer.md).
-    target_link_libraries(comocap_render PUBLIC comocap_core PkgConfig::OSMESA glfw OpenGL::OpenGL
+    target_link_libraries(comocap_render PUBLIC comocap_core glfw ${CMAKE_DL_LIBS}
                           PRIVATE PkgConfig::STB comocap_warnings)
-    target_compile_definitions(comocap_render PUBLIC GL_GLEXT_PROTOTYPES
-      COMOCAP_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders")
+    target_include_directories(comocap_render SYSTEM PUBLIC ${COMOCAP_GLCOREARB_DIR})
+    target_compile_definitions(comocap_render PUBLIC COMOCAP_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders")
   endif()
 endif()
 
