@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "avatar/model.hpp"
 #include "render/context.hpp"
 #include "render/pose.hpp"
@@ -230,20 +232,11 @@ inline Eigen::Matrix3f rotation_about(const Eigen::Vector3f& axis, float degrees
   return Eigen::AngleAxisf(degrees * float(M_PI) / 180.0f, axis.normalized()).toRotationMatrix();
 }
 
-// Bent arms: both upper arms lowered by `lower` degrees and swung forward (+Z) by `forward`, both
-// elbows bent forward by `elbow` degrees. Works on any model with a humanoid map.
+// Bent arms (render/pose.hpp: bend_arms) from the rest pose.
 inline Pose bent_arm_pose(const Model& m, float lower = 50.0f, float forward = 35.0f, float elbow = 70.0f) {
   Pose p = rest_pose(m);
-  for (int side = 0; side < 2; ++side) {
-    const float s = side == 0 ? 1.0f : -1.0f;  // left arm points +X at rest
-    const int up = m.humanoid[static_cast<size_t>(side == 0 ? HumanBone::LeftUpperArm : HumanBone::RightUpperArm)];
-    const int lo = m.humanoid[static_cast<size_t>(side == 0 ? HumanBone::LeftLowerArm : HumanBone::RightLowerArm)];
-    if (up < 0 || lo < 0) continue;
-    const Eigen::Matrix3f r = rotation_about(Eigen::Vector3f::UnitY(), -s * forward) *
-                              rotation_about(Eigen::Vector3f::UnitZ(), -s * lower);
-    (void)rotate_node_in_avatar_frame(m, up, r, &p.local, &p.world);
-    (void)rotate_node_in_avatar_frame(m, lo, rotation_about(Eigen::Vector3f::UnitY(), -s * elbow), &p.local, &p.world);
-  }
+  const Status s = bend_arms(m, ArmBend{lower, forward, elbow}, &p.local, &p.world);
+  if (!s) ADD_FAILURE() << s.message();
   skinning_matrices(m, p.world, &p.skinning);
   return p;
 }

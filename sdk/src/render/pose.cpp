@@ -1,6 +1,7 @@
 #include "render/pose.hpp"
 
 #include <string>
+#include <tuple>
 
 namespace comocap::render {
 
@@ -83,6 +84,66 @@ Status rotate_node_in_avatar_frame(const avatar::Model& model, int node, const E
   const Eigen::Matrix3f target = rotation * p * l.topLeftCorner<3, 3>();
   l.topLeftCorner<3, 3>() = p.colPivHouseholderQr().solve(target);
   return world_matrices(model, *local, world);
+}
+
+namespace {
+
+int bone(const avatar::Model& model, avatar::HumanBone b) { return model.humanoid[static_cast<size_t>(b)]; }
+Eigen::Vector3f origin(const std::vector<Eigen::Matrix4f>& world, int node) { return world[node].topRightCorner<3, 1>(); }
+Eigen::Matrix3f turn(const Eigen::Vector3f& axis, float degrees) {
+  return Eigen::AngleAxisf(degrees * float(M_PI) / 180.0f, axis.normalized()).toRotationMatrix();
+}
+Eigen::Vector3f horizontal(const Eigen::Vector3f& v) { return Eigen::Vector3f(v.x(), 0.0f, v.z()); }
+
+}  // namespace
+
+Status humanoid_forward(const avatar::Model& model, const std::vector<Eigen::Matrix4f>& world, Eigen::Vector3f* forward) {
+  const int l = bone(model, avatar::HumanBone::LeftUpperArm), r = bone(model, avatar::HumanBone::RightUpperArm);
+  if (l < 0 || r < 0 || world.size() != model.nodes.size())
+    return Status(COMOCAP_ERROR_BONE_UNMAPPED, model.source + ": the humanoid map lacks the upper arms");
+  const Eigen::Vector3f left = horizontal(origin(world, l) - origin(world, r));
+  if (left.norm() < 1e-6f) return Status(COMOCAP_ERROR_BONE_UNMAPPED, model.source + ": the shoulders coincide");
+  *forward = left.normalized().cross(Eigen::Vector3f::UnitY());
+  return Status::ok();
+}
+
+Status bend_arms(const avatar::Model& model, const ArmBend& bend, std::vector<Eigen::Matrix4f>* local,
+                 std::vector<Eigen::Matrix4f>* world) {
+  Eigen::Vector3f forward;
+  COMOCAP_RETURN_IF_ERROR(humanoid_forward(model, *world, &forward));
+  for (auto [up_bone, lo_bone, hand_bone] :
+       {std::tuple{avatar::HumanBone::LeftUpperArm, avatar::HumanBone::LeftLowerArm, avatar::HumanBone::LeftHand},
+        std::tuple{avatar::HumanBone::RightUpperArm, avatar::HumanBone::RightLowerArm, avatar::HumanBone::RightHand}}) {
+    const int up = bone(model, up_bone), lo = bone(model, lo_bone), hand = bone(model, hand_bone);
+    if (up < 0 || lo < 0 || hand < 0)
+      return Status(COMOCAP_ERROR_BONE_UNMAPPED, model.source + ": the humanoid map lacks an arm bone");
+    const Eigen::Vector3f arm = horizontal(origin(*world, lo) - origin(*world, up));
+    if (arm.norm() < 1e-6f) return Status(COMOCAP_ERROR_BONE_UNMAPPED, model.source + ": an upper arm points straight down");
+    const Eigen::Vector3f d = arm.normalized();
+    // Lower (about d x down), then swing forward (about d x forward, i.e. +-Y).
+    const Eigen::Matrix3f r = turn(d.cross(forward), bend.forward_degrees) * turn(d.cross(-Eigen::Vector3f::UnitY()), bend.lower_degrees);
+    COMOCAP_RETURN_IF_ERROR(rotate_node_in_avatar_frame(model, up, r, local, world));
+    const Eigen::Vector3f fore = horizontal(origin(*world, hand) - origin(*world, lo));
+    const Eigen::Vector3f axis = fore.norm() > 1e-6f ? fore.normalized().cross(forward) : d.cross(forward);
+    if (axis.norm() > 1e-6f) COMOCAP_RETURN_IF_ERROR(rotate_node_in_avatar_frame(model, lo, turn(axis, bend.elbow_degrees), local, world));
+  }
+  return Status::ok();
+}
+
+Status aim_right_arm(const avatar::Model& model, const Eigen::Vector3f& target, std::vector<Eigen::Matrix4f>* local,
+                     std::vector<Eigen::Matrix4f>* world) {
+  const int up = bone(model, avatar::HumanBone::RightUpperArm), lo = bone(model, avatar::HumanBone::RightLowerArm),
+            hand = bone(model, avatar::HumanBone::RightHand);
+  if (up < 0 || lo < 0 || hand < 0)
+    return Status(COMOCAP_ERROR_BONE_UNMAPPED, model.source + ": the humanoid map lacks a right arm bone");
+  // First straighten the forearm along the upper arm, then turn the whole arm onto the target.
+  const Eigen::Vector3f upper = origin(*world, lo) - origin(*world, up), fore = origin(*world, hand) - origin(*world, lo);
+  COMOCAP_RETURN_IF_ERROR(rotate_node_in_avatar_frame(
+      model, lo, Eigen::Quaternionf::FromTwoVectors(fore, upper).toRotationMatrix(), local, world));
+  const Eigen::Vector3f arm = origin(*world, hand) - origin(*world, up), aim = target - origin(*world, up);
+  if (aim.norm() < 1e-6f) return Status(COMOCAP_ERROR_INVALID_ARGUMENT, "aim_right_arm: the target is the shoulder");
+  return rotate_node_in_avatar_frame(model, up, Eigen::Quaternionf::FromTwoVectors(arm, aim).toRotationMatrix(), local,
+                                     world);
 }
 
 int dominant_node(const avatar::Model& model, const avatar::Primitive& primitive, int skin, int mesh_node,

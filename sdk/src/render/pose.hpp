@@ -30,6 +30,22 @@ size_t skin_matrix_offset(const avatar::Model& model, int skin);
 Status rotate_node_in_avatar_frame(const avatar::Model& model, int node, const Eigen::Matrix3f& rotation,
                                    std::vector<Eigen::Matrix4f>* local, std::vector<Eigen::Matrix4f>* world);
 
+// Demonstration and test poses for humanoids (a humanoid map is needed), computed from the model's
+// own rest pose, whatever its facing (glTF avatars face +Z, VRM 0.x ones -Z).
+// The horizontal direction the avatar faces in its frame: (left shoulder - right shoulder) x up.
+Status humanoid_forward(const avatar::Model& model, const std::vector<Eigen::Matrix4f>& world, Eigen::Vector3f* forward);
+struct ArmBend {
+  float lower_degrees = 50.0f;    // upper arms down from the T-pose
+  float forward_degrees = 35.0f;  // then swung towards the front
+  float elbow_degrees = 70.0f;    // forearms bent towards the front
+};
+Status bend_arms(const avatar::Model& model, const ArmBend& bend, std::vector<Eigen::Matrix4f>* local,
+                 std::vector<Eigen::Matrix4f>* world);
+// Turns the right upper arm so that the straight arm points from the shoulder at `target` (avatar
+// frame); the lower arm and hand are aligned with it.
+Status aim_right_arm(const avatar::Model& model, const Eigen::Vector3f& target, std::vector<Eigen::Matrix4f>* local,
+                     std::vector<Eigen::Matrix4f>* world);
+
 // The node a vertex belongs to for the ID pass: the joint with the largest weight, or `mesh_node`
 // for a rigid primitive. Ties go to the lower influence slot.
 int dominant_node(const avatar::Model& model, const avatar::Primitive& primitive, int skin, int mesh_node,
