@@ -93,6 +93,32 @@ if(COMOCAP_BUILD_RENDER)
                           PRIVATE PkgConfig::STB comocap_warnings)
     target_include_directories(comocap_render SYSTEM PUBLIC ${COMOCAP_GLCOREARB_DIR})
     target_compile_definitions(comocap_render PUBLIC COMOCAP_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders")
+    if(COMOCAP_BUILD_TESTS)
+      # The command line: frames written, and bad input refused with exit code 2 (1 for what this
+      # build cannot do yet) and a message. The GLFW viewer runs in scripts/window-test.sh (Xvfb).
+      set(avatars "${CMAKE_SOURCE_DIR}/samples/data/avatars/human-male.glb,${CMAKE_SOURCE_DIR}/samples/data/avatars/cryptovoxels_vrm0.vrm")
+      set(render_cli_cases
+        "reach|0|wrote 2 frames|--scenario reach --frames 46:47 --size 160x120 --camera contact --overlay transceivers,ellipsoids,links"
+        "size_zero|2|outside 1..8192|--scenario reach --size 0x512"
+        "size_huge|2|outside 1..8192|--scenario reach --size 100000x100000"
+        "bad_camera|2|unknown camera|--scenario reach --camera fisheye"
+        "bad_frames|2|is not A:B|--scenario reach --frames 9:3"
+        "both_sources|2|exactly one of|--scenario reach --recording x.rec"
+        "handshake_not_yet|1|not available yet|--scenario handshake"
+        "recording_not_yet|1|not available yet|--recording x.rec")
+      foreach(case ${render_cli_cases})
+        string(REPLACE "|" ";" parts "${case}")
+        list(GET parts 0 name)
+        list(GET parts 1 code)
+        list(GET parts 2 expect)
+        list(GET parts 3 args)
+        add_test(NAME render_cli_${name}
+          COMMAND sh -c "out=$(\"$0\" render --avatar ${avatars} ${args} --out ${CMAKE_BINARY_DIR}/render-cli 2>&1); rc=$?; echo \"$out\"; echo \"exit code $rc\"; test $rc -eq ${code} && echo \"$out\" | grep -qF -- '${expect}'"
+                  $<TARGET_FILE:comocap_tool>)
+        set_tests_properties(render_cli_${name} PROPERTIES LABELS render
+                             FAIL_REGULAR_EXPRESSION "Segmentation|Aborted|terminate called")
+      endforeach()
+    endif()
   endif()
 endif()
 

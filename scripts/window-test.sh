@@ -12,3 +12,9 @@ out=$(xvfb-run -a -s "-screen 0 1024x768x24" "$build/bin/test_render_window" 2>&
 echo "$out"
 # A skip under Xvfb means the window path was not tested: fail loudly.
 if echo "$out" | grep -q "SKIPPED"; then echo "window-test: the window test skipped under Xvfb" >&2; exit 1; fi
+# The interactive viewer, for a fixed number of frames.
+if [ -x "$build/bin/comocap" ]; then
+  avatars="$root/samples/data/avatars/human-male.glb,$root/samples/data/avatars/cryptovoxels_vrm0.vrm"
+  xvfb-run -a -s "-screen 0 1024x768x24" "$build/bin/comocap" view --avatar "$avatars" --frames 60
+  echo "window-test: comocap view ran 60 frames under Xvfb"
+fi
