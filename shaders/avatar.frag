@@ -1,13 +1,13 @@
 #version 330 core
 // Base colour (factor x texture) with a key light, a sky/ground hemisphere term and ambient.
-in vec3 v_world;
+// Few varyings on purpose: llvmpipe sets up every interpolated component per triangle, and with
+// ~19k small triangles that setup, not the shading, is what a frame costs.
 in vec3 v_normal;
 in vec2 v_uv;
 flat in uint v_node;
 
 uniform sampler2D u_base_texture;
 uniform int u_has_texture;
-uniform int u_has_normals;
 uniform vec4 u_base_color;
 uniform vec4 u_tint;
 uniform uint u_instance_id;   // instance index + 1
@@ -19,7 +19,7 @@ layout(location = 1) out uint o_id;
 void main() {
   vec4 base = u_base_color * u_tint;
   if (u_has_texture != 0) base *= texture(u_base_texture, v_uv);
-  vec3 n = u_has_normals != 0 ? normalize(v_normal) : normalize(cross(dFdx(v_world), dFdy(v_world)));
+  vec3 n = normalize(v_normal);
   if (!gl_FrontFacing) n = -n;
   float key = max(dot(n, u_light_direction), 0.0);
   float hemisphere = 0.5 + 0.5 * n.y;

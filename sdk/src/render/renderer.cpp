@@ -12,7 +12,9 @@
 namespace comocap::render {
 namespace {
 
-constexpr GLsizeiptr kSkinSlotBytes = kMaxJointsPerSkin * 16 * sizeof(float);
+// Per joint the top three rows of its affine skinning matrix (shaders/avatar.vert).
+constexpr int kFloatsPerJoint = 12;
+constexpr GLsizeiptr kSkinSlotBytes = kMaxJointsPerSkin * kFloatsPerJoint * sizeof(float);
 constexpr GLuint kJointsBinding = 0;
 
 // Interleaved avatar vertex (60 bytes).
@@ -32,7 +34,7 @@ struct LineVertex {
 
 struct Program {
   GLuint id = 0;
-  GLint view_projection = -1, model = -1, skinned = -1, has_texture = -1, has_normals = -1, base_color = -1,
+  GLint view_projection = -1, model = -1, skinned = -1, has_texture = -1, base_color = -1,
         tint = -1, instance_id = -1, light_direction = -1, base_texture = -1, eye = -1, color = -1, lit = -1,
         object_id = -1;
 };
@@ -41,7 +43,7 @@ struct GpuPrimitive {
   GLuint vao = 0, vbo = 0, ibo = 0;
   GLsizei index_count = 0;
   int node = -1, skin = -1, material = -1;
-  bool has_normals = false, has_uvs = false;
+  bool has_uvs = false;
 };
 
 struct GpuAvatar {
@@ -175,7 +177,6 @@ struct Renderer::Impl {
     program->model = loc("u_model");
     program->skinned = loc("u_skinned");
     program->has_texture = loc("u_has_texture");
-    program->has_normals = loc("u_has_normals");
     program->base_color = loc("u_base_color");
     program->tint = loc("u_tint");
     program->instance_id = loc("u_instance_id");
@@ -308,7 +309,7 @@ Status Renderer::create(GlContext& context, const RendererOptions& options, std:
   COMOCAP_RETURN_IF_ERROR(im.link(options.shader_dir, "floor", &im.floor));
   COMOCAP_RETURN_IF_ERROR(im.link(options.shader_dir, "overlay", &im.overlay));
 
-  im.joint_staging.assign(static_cast<size_t>(options.max_skins_per_frame) * kMaxJointsPerSkin * 16, 0.0f);
+  im.joint_staging.assign(static_cast<size_t>(options.max_skins_per_frame) * kMaxJointsPerSkin * kFloatsPerJoint, 0.0f);
   im.line_staging.resize(std::max<size_t>(2, static_cast<size_t>(options.max_links) * 2));
   gl.GenBuffers(1, &im.joints_ubo);
   gl.BindBuffer(GL_UNIFORM_BUFFER, im.joints_ubo);
@@ -438,13 +439,15 @@ Status Renderer::add_avatar(const avatar::Model& model, int* id) {
     // Rows top first, as glTF's uv (0, 0) is the image's top-left: no flip needed.
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, tex.width, tex.height, 0, GL_RGBA, GL_UNSIGNED_BYTE, tex.rgba.data());
     gl.GenerateMipmap(GL_TEXTURE_2D);
-    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    // Bilinear within the nearest mip level: on llvmpipe trilinear costs a second lookup per pixel.
+    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
     gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
     gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
     a.textures.push_back(t);
   }
   std::vector<AvatarVertex> vertices;
+  std::vector<Eigen::Vector3f> computed_normals;
   for (size_t n = 0; n < model.nodes.size(); ++n) {
     const avatar::Node& node = model.nodes[n];
     if (node.mesh < 0) continue;
@@ -452,12 +455,23 @@ Status Renderer::add_avatar(const avatar::Model& model, int* id) {
       if (prim.indices.empty()) continue;
       const bool skinned = node.skin >= 0 && !prim.joints.empty();
       vertices.resize(prim.positions.size());
+      const std::vector<Eigen::Vector3f>* normals = &prim.normals;
+      if (prim.normals.empty()) {
+        // Area-weighted vertex normals of the faces (rest pose), so the shader needs no derivatives.
+        computed_normals.assign(prim.positions.size(), Eigen::Vector3f::Zero());
+        for (size_t t = 0; t + 2 < prim.indices.size(); t += 3) {
+          const uint32_t i0 = prim.indices[t], i1 = prim.indices[t + 1], i2 = prim.indices[t + 2];
+          const Eigen::Vector3f face = (prim.positions[i1] - prim.positions[i0]).cross(prim.positions[i2] - prim.positions[i0]);
+          computed_normals[i0] += face, computed_normals[i1] += face, computed_normals[i2] += face;
+        }
+        for (auto& vn : computed_normals) vn = vn.norm() > 0 ? Eigen::Vector3f(vn.normalized()) : Eigen::Vector3f::UnitY();
+        normals = &computed_normals;
+      }
       for (size_t v = 0; v < prim.positions.size(); ++v) {
         AvatarVertex& out = vertices[v];
         std::memset(&out, 0, sizeof(out));
         for (int k = 0; k < 3; ++k) out.position[k] = prim.positions[v][k];
-        if (!prim.normals.empty())
-          for (int k = 0; k < 3; ++k) out.normal[k] = prim.normals[v][k];
+        for (int k = 0; k < 3; ++k) out.normal[k] = (*normals)[v][k];
         if (!prim.uvs.empty()) out.uv[0] = prim.uvs[v][0], out.uv[1] = prim.uvs[v][1];
         if (skinned) {
           // Normalised weights (all-zero weights fall back to the first joint), as pose.cpp does.
@@ -473,7 +487,6 @@ Status Renderer::add_avatar(const avatar::Model& model, int* id) {
       g.node = static_cast<int>(n);
       g.skin = skinned ? node.skin : -1;
       g.material = prim.material;
-      g.has_normals = !prim.normals.empty();
       g.has_uvs = !prim.uvs.empty();
       g.index_count = static_cast<GLsizei>(prim.indices.size());
       gl.GenVertexArrays(1, &g.vao);
@@ -568,9 +581,13 @@ Status Renderer::draw(const Scene& scene) {
   for (size_t i = 0; i < scene.avatar_count; ++i) {
     const AvatarInstance& inst = scene.avatars[i];
     const GpuAvatar& a = im.avatars[inst.avatar];
-    for (size_t s = 0; s < a.skin_sizes.size(); ++s, ++slot)
-      std::memcpy(&im.joint_staging[slot * kMaxJointsPerSkin * 16], inst.skin_matrices[a.skin_offsets[s]].data(),
-                  a.skin_sizes[s] * 16 * sizeof(float));
+    for (size_t s = 0; s < a.skin_sizes.size(); ++s, ++slot) {
+      float* out = &im.joint_staging[slot * kMaxJointsPerSkin * kFloatsPerJoint];
+      const Eigen::Matrix4f* m = inst.skin_matrices + a.skin_offsets[s];
+      for (size_t j = 0; j < a.skin_sizes[s]; ++j)
+        for (int row = 0; row < 3; ++row)
+          for (int col = 0; col < 4; ++col) *out++ = m[j](row, col);
+    }
   }
   gl.BindBuffer(GL_UNIFORM_BUFFER, im.joints_ubo);
   if (slot) gl.BufferSubData(GL_UNIFORM_BUFFER, 0, slot * kSkinSlotBytes, im.joint_staging.data());
@@ -636,7 +653,6 @@ Status Renderer::draw(const Scene& scene) {
         gl.UniformMatrix4fv(im.avatar.model, 1, GL_FALSE, m.data());
       }
       gl.Uniform1i(im.avatar.skinned, p.skin >= 0 ? 1 : 0);
-      gl.Uniform1i(im.avatar.has_normals, p.has_normals ? 1 : 0);
       const avatar::Material* mat = p.material >= 0 ? &a.materials[p.material] : nullptr;
       const Eigen::Vector4f base = mat ? mat->base_color : Eigen::Vector4f(0.8f, 0.8f, 0.8f, 1.0f);
       gl.Uniform4f(im.avatar.base_color, base[0], base[1], base[2], base[3]);
