@@ -75,7 +75,8 @@ inline void add_tube(avatar::Primitive* p, const Eigen::Vector3f& a, const Eigen
   for (int k = 0; k < rings; ++k)
     for (int q = 0; q < segs; ++q) {
       const uint32_t i0 = base + k * (segs + 1) + q, i1 = i0 + segs + 1;
-      p->indices.insert(p->indices.end(), {i0, i1, i0 + 1, i0 + 1, i1, i1 + 1});
+      // Counter-clockwise seen from outside (axis x dtheta points outwards).
+      p->indices.insert(p->indices.end(), {i0, i0 + 1, i1, i0 + 1, i1 + 1, i1});
     }
 }
 

@@ -207,6 +207,36 @@ TEST(Renderer, RigidPartsFollowTheirNodes) {
   EXPECT_NE(s.message().find("node matrices"), std::string::npos) << s.message();
 }
 
+TEST(Renderer, PrimitivesWithoutNormalsGetLitNormals) {
+  // The capsule without normals: the renderer makes vertex normals from the faces, so the lit side
+  // is brighter than the side away from the light, as with the model's own normals.
+  avatar::Model with = testing::two_bone_capsule(), without = with;
+  without.meshes[0].primitives[0].normals.clear();
+  auto r = make_renderer(128, 128);
+  Image images[2];
+  for (int k = 0; k < 2; ++k) {
+    int id = -1;
+    ASSERT_TRUE(r->add_avatar(k ? without : with, &id).is_ok());
+    const testing::Pose pose = testing::rest_pose(with);
+    AvatarInstance inst;
+    inst.avatar = id, inst.skin_matrices = pose.skinning.data(), inst.skin_matrix_count = pose.skinning.size();
+    Scene scene;
+    scene.camera = camera_preset(CameraPreset::Front, {0.4f, 1.0f, 0}, 0.6f);
+    scene.avatars = &inst, scene.avatar_count = 1;
+    scene.floor = false;
+    ASSERT_TRUE(r->draw(scene).is_ok());
+    ASSERT_TRUE(r->read_color(&images[k]).is_ok());
+  }
+  // The tube's top (facing the light, which comes from above) is brighter than its bottom.
+  const Eigen::Vector2f top = camera_preset(CameraPreset::Front, {0.4f, 1.0f, 0}, 0.6f).project({0.2f, 1.06f, 0.02f}, 128, 128);
+  const Eigen::Vector2f bottom = camera_preset(CameraPreset::Front, {0.4f, 1.0f, 0}, 0.6f).project({0.2f, 0.94f, 0.02f}, 128, 128);
+  for (const Image& im : images)
+    EXPECT_GT(im.pixel(int(top.x()), int(top.y()))[0], im.pixel(int(bottom.x()), int(bottom.y()))[0] + 10);
+  // And close to the image with the model's own normals (they differ at seams and sphere caps;
+  // inverted normals differ in about 14% of the pixels).
+  EXPECT_LT(compare_images(images[0], images[1], 24).pixels_over_threshold, 128u * 128u / 20u);
+}
+
 // ---- bad input ----
 
 TEST(RendererBadInput, SizeZeroOrHugeIsInvalidArgument) {

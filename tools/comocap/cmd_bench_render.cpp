@@ -70,6 +70,35 @@ Measured time_frames(Renderer& r, Scene& scene, std::vector<AvatarInstance>& ins
   return {runs[runs.size() / 2].first, runs.front().first, runs.back().first, runs[runs.size() / 2].second};
 }
 
+// The baseline: about 49k plain triangles (one rigid, untextured grid facing the camera, none
+// culled), the probe figure in docs/renderer.md (102 fps at 512x512 with 2 threads on an idle
+// machine). Its frame rate in the same run, under the same load, makes the ratio meaningful.
+avatar::Model plain_triangle_grid(size_t* triangles) {
+  avatar::Model m;
+  m.source = "49k-triangle grid";
+  avatar::Node node;
+  node.name = "grid";
+  node.mesh = 0;
+  m.nodes.push_back(node);
+  avatar::Mesh mesh;
+  avatar::Primitive p;
+  const int n = 157;  // 156 x 156 quads x 2 = 48,672 triangles
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      p.positions.push_back(Eigen::Vector3f(-0.8f + 1.6f * x / (n - 1), 0.1f + 1.6f * y / (n - 1), 0.0f));
+      p.normals.push_back(Eigen::Vector3f::UnitZ());
+    }
+  for (int y = 0; y + 1 < n; ++y)
+    for (int x = 0; x + 1 < n; ++x) {
+      const uint32_t a = y * n + x, b = a + 1, c = a + n, d = c + 1;
+      p.indices.insert(p.indices.end(), {a, b, d, a, d, c});
+    }
+  *triangles = p.indices.size() / 3;
+  mesh.primitives.push_back(p);
+  m.meshes.push_back(mesh);
+  return m;
+}
+
 int run_bench(const BenchOptions& o) {
   // The setting: llvmpipe with two rasteriser threads, unless the caller chose otherwise.
   setenv("LP_NUM_THREADS", "2", 0);
@@ -112,6 +141,17 @@ int run_bench(const BenchOptions& o) {
     inst[i].skin_matrices = skinning[i].data(), inst[i].skin_matrix_count = skinning[i].size();
     inst[i].node_world = world[i].data(), inst[i].node_world_count = world[i].size();
   }
+  size_t baseline_triangles = 0;
+  const avatar::Model grid = plain_triangle_grid(&baseline_triangles);
+  int grid_id = -1;
+  s = r->add_avatar(grid, &grid_id);
+  if (!s) {
+    std::fprintf(stderr, "comocap bench render: %s\n", s.message().c_str());
+    return tool::kExitFailure;
+  }
+  const Eigen::Matrix4f identity = Eigen::Matrix4f::Identity();
+  std::vector<AvatarInstance> grid_inst(1);
+  grid_inst[0].avatar = grid_id, grid_inst[0].node_world = &identity, grid_inst[0].node_world_count = 1;
   Scene scene;
   scene.camera = camera_preset(CameraPreset::Front, {0, 0.9f, 0}, 2.0f);
   scene.avatars = inst.data(), scene.avatar_count = inst.size();
@@ -119,6 +159,7 @@ int run_bench(const BenchOptions& o) {
   out["gl_renderer"] = context->gl_renderer();
   out["gl_version"] = context->gl_version();
   out["triangles"] = triangles;
+  out["baseline_plain_triangles"] = baseline_triangles;
   out["lp_num_threads"] = std::getenv("LP_NUM_THREADS");
   out["runs"] = o.runs;
   double load[3] = {0, 0, 0};
@@ -139,15 +180,22 @@ int run_bench(const BenchOptions& o) {
     Scene empty = scene;
     empty.avatar_count = 0;
     const Measured floor_only = time_frames(*r, empty, inst, o);
+    Scene plain = scene;
+    plain.avatars = grid_inst.data(), plain.avatar_count = 1, plain.floor = false;
+    std::vector<AvatarInstance> unused;
+    const Measured baseline = time_frames(*r, plain, unused, o);
     const std::string key = "fps_" + std::to_string(size);
     out[key] = avatars.median;
     out[key + "_min"] = avatars.low;
     out[key + "_max"] = avatars.high;
     out[key + "_floor_only"] = floor_only.median;
     out[key + "_cpu_ms_per_frame"] = avatars.cpu_ms_per_frame;
-    std::printf("%4dx%-4d  %7.1f fps [%.1f, %.1f]  %.2f CPU ms/frame   floor only %7.1f fps   ratio %.2f\n", size, size,
-                avatars.median, avatars.low, avatars.high, avatars.cpu_ms_per_frame, floor_only.median,
-                avatars.median / floor_only.median);
+    out[key + "_baseline_plain"] = baseline.median;
+    out[key + "_ratio_to_baseline"] = avatars.median / baseline.median;
+    std::printf("%4dx%-4d  %7.1f fps [%.1f, %.1f]  %.2f CPU ms/frame   floor only %7.1f fps   %zu plain triangles %7.1f fps"
+                "   ratio to plain %.2f\n",
+                size, size, avatars.median, avatars.low, avatars.high, avatars.cpu_ms_per_frame, floor_only.median,
+                baseline_triangles, baseline.median, avatars.median / baseline.median);
   }
   if (!o.json_path.empty()) {
     std::ofstream f(o.json_path);
