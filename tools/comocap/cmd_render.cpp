@@ -200,7 +200,9 @@ Status HandshakeSource::frame(size_t index, FrameData* out) {
   const Eigen::Vector3f between(hips1.x() - hips0.x(), 0.0f, hips1.z() - hips0.z());
   out->contact_across = between.norm() > 1e-3f ? Eigen::Vector3f(-between.z(), 0.0f, between.x()).normalized() : Eigen::Vector3f::UnitZ();
   out->has_contact = true;
-  out->contact = (0.5 * (room_->avatar(0).hand_position(1) + room_->avatar(1).hand_position(1))).cast<float>();
+  const Vec3 hand0 = room_->avatar(0).hand_position(1), hand1 = room_->avatar(1).hand_position(1);
+  out->contact = (0.5 * (hand0 + hand1)).cast<float>();
+  out->contact_extent = std::max(0.6f, static_cast<float>((hand0 - hand1).norm()) + 0.4f);  // both hands in view
   for (const retarget::Contact& c : room_->contacts())
     if (c.weight > 0) out->contact = c.point.cast<float>();
   return Status::ok();
@@ -332,7 +334,7 @@ int run_render(const RenderOptions& o) {
     }
     Scene scene;
     if (preset == CameraPreset::Contact && data.has_contact)
-      scene.camera = camera_preset(preset, data.contact, 0.6f, data.contact_across);
+      scene.camera = camera_preset(preset, data.contact, data.contact_extent, data.contact_across);
     else
       scene.camera = camera_preset(preset == CameraPreset::Contact ? CameraPreset::Front : preset, data.focus, data.extent);
     scene.avatars = inst.data(), scene.avatar_count = inst.size();

@@ -105,6 +105,7 @@ Status ReachSource::frame(size_t index, FrameData* out) {
   }
   const Eigen::Vector3f hand_a = out->markers[2].position, hand_b = out->markers[5].position;
   out->contact = 0.5f * (hand_a + hand_b);
+  out->contact_extent = std::max(0.6f, (hand_a - hand_b).norm() + 0.4f);
   out->has_contact = true;
   out->contact_across = Eigen::Vector3f::UnitZ();
   // Frame both avatars: their horizontal span plus a margin, at least their height.

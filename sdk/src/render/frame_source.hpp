@@ -26,6 +26,7 @@ struct FrameData {
   bool has_contact = false;                                     // the contact camera needs one
   Eigen::Vector3f contact = Eigen::Vector3f::Zero();
   Eigen::Vector3f contact_across = Eigen::Vector3f::UnitZ();    // horizontal view direction for it
+  float contact_extent = 0.6f;                                  // m around it that must fit in view
 };
 
 class FrameSource {
