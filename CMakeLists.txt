@@ -41,6 +41,10 @@ target_compile_options(comocap_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -Wpedantic>)
 if(COMOCAP_ARCH)
   add_compile_options(-march=${COMOCAP_ARCH})
+  # GCC 12 reports false maybe-uninitialized warnings from inside its own AVX-512 headers.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized>)
+  endif()
 endif()
 if(COMOCAP_FUZZ)
   # Coverage feedback from inside the library too, not only from the fuzz entry points.
