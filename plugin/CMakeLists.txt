@@ -41,7 +41,8 @@ add_executable(test_plugin_api ${plugin_tests}/plugin_api_test.cpp)
 target_link_libraries(test_plugin_api PRIVATE GTest::gtest_main comocap_warnings ${CMAKE_DL_LIBS})
 target_include_directories(test_plugin_api PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
                            ${CMAKE_SOURCE_DIR}/sdk/include)
-target_compile_definitions(test_plugin_api PRIVATE COMOCAP_PLUGIN_PATH="$<TARGET_FILE:comocap_plugin>")
+target_compile_definitions(test_plugin_api PRIVATE COMOCAP_PLUGIN_PATH="$<TARGET_FILE:comocap_plugin>"
+                           COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data")
 add_dependencies(test_plugin_api comocap_plugin)
 gtest_discover_tests(test_plugin_api DISCOVERY_TIMEOUT 60 PROPERTIES LABELS plugin)
 

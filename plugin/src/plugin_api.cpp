@@ -15,6 +15,7 @@ constexpr uint32_t kPatch = COMOCAP_VERSION_PATCH(COMOCAP_PLUGIN_API_VERSION);
 // The bytes each minor covers: the end of its last member. Append a line per new minor.
 constexpr uint32_t kSizeOfMinor[] = {
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_0),  // 1.0: comocap.h + inbox
+    static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_1),  // 1.1: + comocap_sim.h
 };
 static_assert(sizeof(kSizeOfMinor) / sizeof(kSizeOfMinor[0]) == kMinor + 1,
               "one size per published minor");
@@ -26,6 +27,13 @@ static_assert(offsetof(comocap_plugin_api, struct_size) == 0, "size first");
 static_assert(offsetof(comocap_plugin_api, version) == 4, "version second");
 static_assert(offsetof(comocap_plugin_api, get_version) == 8, "functions from byte 8");
 static_assert(COMOCAP_PLUGIN_API_SIZE_1_0 == 8 + 31 * sizeof(void*), "1.0 has 31 functions");
+static_assert(offsetof(comocap_plugin_api, inbox_last_error) == 8 + 30 * sizeof(void*),
+              "the last 1.0 member stays put");
+// 1.1 starts right after 1.0 and is frozen the same way once published.
+static_assert(offsetof(comocap_plugin_api, sim_scenario_create_bvh) == COMOCAP_PLUGIN_API_SIZE_1_0,
+              "1.1 appends directly after 1.0");
+static_assert(COMOCAP_PLUGIN_API_SIZE_1_1 == COMOCAP_PLUGIN_API_SIZE_1_0 + 13 * sizeof(void*),
+              "1.1 adds the 13 functions of comocap_sim.h");
 
 constexpr comocap_plugin_api make_table(uint32_t minor) {
   comocap_plugin_api t{};
@@ -62,10 +70,25 @@ constexpr comocap_plugin_api make_table(uint32_t minor) {
   t.inbox_drain = comocap::plugin::inbox_drain;
   t.inbox_get_stats = comocap::plugin::inbox_get_stats;
   t.inbox_last_error = comocap::plugin::inbox_last_error;
+  if (minor < 1) return t;  // an older table stays NULL past its size, like the plugin that shipped it
+  t.sim_scenario_create_bvh = comocap_sim_scenario_create_bvh;
+  t.sim_scenario_create_csv = comocap_sim_scenario_create_csv;
+  t.sim_scenario_destroy = comocap_sim_scenario_destroy;
+  t.sim_scenario_last_error = comocap_sim_scenario_last_error;
+  t.sim_scenario_get_info = comocap_sim_scenario_get_info;
+  t.sim_scenario_create_rig = comocap_sim_scenario_create_rig;
+  t.sim_scenario_step = comocap_sim_scenario_step;
+  t.sim_scenario_reset = comocap_sim_scenario_reset;
+  t.sim_scenario_get_ranges = comocap_sim_scenario_get_ranges;
+  t.sim_scenario_get_fixes = comocap_sim_scenario_get_fixes;
+  t.sim_scenario_get_truth = comocap_sim_scenario_get_truth;
+  t.sim_scenario_get_joints = comocap_sim_scenario_get_joints;
+  t.sim_scenario_joint_name = comocap_sim_scenario_joint_name;
   return t;
 }
 
-const comocap_plugin_api kTables[] = {make_table(0)};
+const comocap_plugin_api kTables[] = {make_table(0), make_table(1)};
+static_assert(sizeof(kTables) / sizeof(kTables[0]) == kMinor + 1, "one table per published minor");
 
 }  // namespace
 

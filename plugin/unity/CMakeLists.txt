@@ -45,3 +45,13 @@ add_test(NAME plugin_csharp_binding
           ${CMAKE_BINARY_DIR}/plugin_host/estimates_direct.txt ${unity_out}/layout.txt 150)
 set_tests_properties(plugin_csharp_binding PROPERTIES LABELS "plugin;csharp;nosanitize" TIMEOUT 300
   FIXTURES_REQUIRED "plugin_host_reference;plugin_struct_layout")
+
+# The handshake (the CMU pair through the simulator of table 1.1) in C#: the same cycles as
+# plugin_host_handshake, final estimates compared with that test's --out file to 1e-12.
+add_test(NAME plugin_csharp_handshake
+  COMMAND ${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=$<TARGET_FILE_DIR:comocap_plugin>
+          ${COMOCAP_MONO} --debug ${unity_out}/BindingTest.exe --handshake
+          ${CMAKE_BINARY_DIR}/plugin_host/handshake_estimates.txt
+          ${CMAKE_SOURCE_DIR}/samples/data/mocap/cmu/18_01.bvh ${CMAKE_SOURCE_DIR}/samples/data/mocap/cmu/19_01.bvh 150)
+set_tests_properties(plugin_csharp_handshake PROPERTIES LABELS "plugin;csharp;nosanitize" TIMEOUT 300
+  FIXTURES_REQUIRED plugin_host_handshake_reference)

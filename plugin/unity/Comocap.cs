@@ -42,7 +42,8 @@ namespace Comocap
     {
         RigUserInfo = 1, RigTransceiverInfo = 2, TrackerConfig = 3, RangeMeasurement = 4,
         PositionFix = 5, TransceiverState = 6, RelativePosition = 7, StepDiagnostics = 8,
-        UserStatus = 9, PluginInboxConfig = 500, PluginInboxStats = 501,
+        UserStatus = 9, SimOptions = 100, SimInfo = 101, SimTruth = 102,
+        PluginInboxConfig = 500, PluginInboxStats = 501,
     }
 
     public enum Method : int { Comocap = 0, MsComocap = 1, EnvOnly = 2, Joint = 3 }
@@ -221,6 +222,55 @@ namespace Comocap
         public static InboxStats Init() { InboxStats s = new InboxStats(); s.Type = StructureType.PluginInboxStats; return s; }
     }
 
+    // ---- the structs of comocap_sim.h (table 1.1) ---------------------------------------------
+
+    /// <summary>comocap_sim_timing.</summary>
+    public enum SimTiming : int { AllPairs = 0, Broadcast = 1 }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct SimOptions
+    {
+        public StructureType Type; public IntPtr Next;
+        public IntPtr Layout;        // const char*, set by Scenario.CreateBvh / CreateCsv
+        public IntPtr PlacementPath; // const char*, set by Scenario.CreateBvh
+        public double RateHz, NoiseSigma;
+        public ulong Seed;
+        public double ContactDistance;
+        public SimTiming Timing;
+        public double SpeedOfSound, NlosProbability, NlosMeanExcess, DropoutProbability;
+        public int PaperOcclusion, BodyOcclusion, Headset;
+
+        /// <summary>COMOCAP_SIM_OPTIONS_INIT.</summary>
+        public static SimOptions Defaults()
+        {
+            SimOptions o = new SimOptions();
+            o.Type = StructureType.SimOptions;
+            o.RateHz = 120.0; o.NoiseSigma = 0.002; o.Seed = 1u; o.ContactDistance = 0.12;
+            o.Timing = SimTiming.AllPairs; o.SpeedOfSound = 343.0; o.NlosProbability = 0.0;
+            o.NlosMeanExcess = 0.1; o.DropoutProbability = 0.0;
+            return o;
+        }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct SimInfo
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint Users, BodyTransceivers, EnvironmentTransceivers, Cycles;
+        public double RateHz, Duration, AlignmentShift;
+        public Double3 ApproachAxis;
+        public static SimInfo Init() { SimInfo i = new SimInfo(); i.Type = StructureType.SimInfo; return i; }
+    }
+
+    [StructLayout(LayoutKind.Sequential)]
+    public struct SimTruth
+    {
+        public StructureType Type; public IntPtr Next;
+        public uint TransceiverId, UserId;
+        public Double3 Position;
+        public static SimTruth Init() { SimTruth t = new SimTruth(); t.Type = StructureType.SimTruth; return t; }
+    }
+
     // ---- the table --------------------------------------------------------------------------
 
     /// <summary>comocap_plugin_api 1.0: two header words, then 31 function pointers in order.</summary>
@@ -235,6 +285,17 @@ namespace Comocap
                       TrackerSetInitialState, TrackerAdvance, TrackerTime, TrackerGetState, TrackerGetStates,
                       TrackerGetRelative, TrackerGetDiagnostics, TrackerGetUserStatus;
         public IntPtr InboxCreate, InboxDestroy, InboxPushRanges, InboxDrain, InboxGetStats, InboxLastError;
+    }
+
+    /// <summary>The 1.1 group (comocap_sim.h), right after the 1.0 table; read only when the
+    /// negotiated table covers it, so a 1.0 plugin still loads (without the simulator).</summary>
+    [StructLayout(LayoutKind.Sequential)]
+    internal struct NativeSimGroup
+    {
+        public IntPtr SimScenarioCreateBvh, SimScenarioCreateCsv, SimScenarioDestroy, SimScenarioLastError,
+                      SimScenarioGetInfo, SimScenarioCreateRig, SimScenarioStep, SimScenarioReset,
+                      SimScenarioGetRanges, SimScenarioGetFixes, SimScenarioGetTruth, SimScenarioGetJoints,
+                      SimScenarioJointName;
     }
 
     internal static class Fn
@@ -268,13 +329,26 @@ namespace Comocap
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxDrain(InboxHandle inbox, out uint delivered, out uint refused);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxGetStats(InboxHandle inbox, ref InboxStats stats);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr InboxLastError(InboxHandle inbox);
+        // 1.1: comocap_sim.h
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateBvh([MarshalAs(UnmanagedType.LPStr)] string bvhA, [MarshalAs(UnmanagedType.LPStr)] string bvhB, ref SimOptions options, out IntPtr scenario, [Out] byte[] errorMessage, UIntPtr errorCapacity);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateCsv([MarshalAs(UnmanagedType.LPStr)] string csvPath, ref SimOptions options, out IntPtr scenario, [Out] byte[] errorMessage, UIntPtr errorCapacity);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr SimLastError(SimScenarioHandle scenario);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimGetInfo(SimScenarioHandle scenario, ref SimInfo info);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateRig(SimScenarioHandle scenario, out IntPtr rig);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimStep(SimScenarioHandle scenario, out double time);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimReset(SimScenarioHandle scenario);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimGetRanges(SimScenarioHandle scenario, uint capacity, out uint count, [In, Out] RangeMeasurement[] ranges);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimGetFixes(SimScenarioHandle scenario, uint capacity, out uint count, [In, Out] PositionFix[] fixes);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimGetTruth(SimScenarioHandle scenario, uint capacity, out uint count, [In, Out] SimTruth[] truth);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimGetJoints(SimScenarioHandle scenario, uint userId, uint capacity, out uint count, [In, Out] double[] xyz);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr SimJointName(SimScenarioHandle scenario, uint userId, uint index);
     }
 
     /// <summary>The loaded plugin: version negotiation and the table as delegates.</summary>
     public static class Plugin
     {
         /// <summary>The table version this binding is written against (COMOCAP_PLUGIN_API_VERSION).</summary>
-        public static readonly uint ApiVersion = MakeVersion(1, 0, 0);
+        public static readonly uint ApiVersion = MakeVersion(1, 1, 0);
         /// <summary>The name for DllImport: libcomocap_plugin.so, comocap_plugin.dll, libcomocap_plugin.dylib.</summary>
         public const string LibraryName = "comocap_plugin";
 
@@ -320,6 +394,22 @@ namespace Comocap
         internal static Fn.InboxDrain inboxDrain;
         internal static Fn.InboxGetStats inboxGetStats;
         internal static Fn.InboxLastError inboxLastError;
+        internal static Fn.SimCreateBvh simCreateBvh;
+        internal static Fn.SimCreateCsv simCreateCsv;
+        internal static Fn.Destroy simDestroy;
+        internal static Fn.SimLastError simLastError;
+        internal static Fn.SimGetInfo simGetInfo;
+        internal static Fn.SimCreateRig simCreateRig;
+        internal static Fn.SimStep simStep;
+        internal static Fn.SimReset simReset;
+        internal static Fn.SimGetRanges simGetRanges;
+        internal static Fn.SimGetFixes simGetFixes;
+        internal static Fn.SimGetTruth simGetTruth;
+        internal static Fn.SimGetJoints simGetJoints;
+        internal static Fn.SimJointName simJointName;
+
+        /// <summary>Whether the plugin's table has the simulator (1.1, comocap_sim.h).</summary>
+        public static bool HasSimulator { get { Load(); return simCreateBvh != null; } }
 
         /// <summary>Asks the plugin for a table version without loading it into the binding: the
         /// negotiated version, or a ComocapException (VersionUnsupported for another major).</summary>
@@ -341,8 +431,10 @@ namespace Comocap
                 if (loaded) return;
                 IntPtr tablePtr;
                 Result r = comocap_plugin_get_api(ApiVersion, out tablePtr);
-                if (r < 0) throw new ComocapException(r, "the plugin refused table version 1.0");
+                if (r < 0) throw new ComocapException(r, "the plugin refused table version " +
+                    VersionMajor(ApiVersion) + "." + VersionMinor(ApiVersion));
                 NativeTable t = (NativeTable)Marshal.PtrToStructure(tablePtr, typeof(NativeTable));
+                // 1.0 is the minimum; later groups are bound when the negotiated table covers them.
                 if (t.StructSize < Marshal.SizeOf(typeof(NativeTable)))
                     throw new ComocapException(Result.ErrorVersionUnsupported,
                         "the plugin's table has " + t.StructSize + " bytes, the binding needs " + Marshal.SizeOf(typeof(NativeTable)));
@@ -379,6 +471,25 @@ namespace Comocap
                 inboxDrain = Bind<Fn.InboxDrain>(t.InboxDrain);
                 inboxGetStats = Bind<Fn.InboxGetStats>(t.InboxGetStats);
                 inboxLastError = Bind<Fn.InboxLastError>(t.InboxLastError);
+                int simEnd = Marshal.SizeOf(typeof(NativeTable)) + Marshal.SizeOf(typeof(NativeSimGroup));
+                if (t.StructSize >= simEnd)
+                {
+                    NativeSimGroup g = (NativeSimGroup)Marshal.PtrToStructure(
+                        new IntPtr(tablePtr.ToInt64() + Marshal.SizeOf(typeof(NativeTable))), typeof(NativeSimGroup));
+                    simCreateCsv = Bind<Fn.SimCreateCsv>(g.SimScenarioCreateCsv);
+                    simDestroy = Bind<Fn.Destroy>(g.SimScenarioDestroy);
+                    simLastError = Bind<Fn.SimLastError>(g.SimScenarioLastError);
+                    simGetInfo = Bind<Fn.SimGetInfo>(g.SimScenarioGetInfo);
+                    simCreateRig = Bind<Fn.SimCreateRig>(g.SimScenarioCreateRig);
+                    simStep = Bind<Fn.SimStep>(g.SimScenarioStep);
+                    simReset = Bind<Fn.SimReset>(g.SimScenarioReset);
+                    simGetRanges = Bind<Fn.SimGetRanges>(g.SimScenarioGetRanges);
+                    simGetFixes = Bind<Fn.SimGetFixes>(g.SimScenarioGetFixes);
+                    simGetTruth = Bind<Fn.SimGetTruth>(g.SimScenarioGetTruth);
+                    simGetJoints = Bind<Fn.SimGetJoints>(g.SimScenarioGetJoints);
+                    simJointName = Bind<Fn.SimJointName>(g.SimScenarioJointName);
+                    simCreateBvh = Bind<Fn.SimCreateBvh>(g.SimScenarioCreateBvh); // last: HasSimulator
+                }
                 loaded = true;
             }
         }
@@ -448,6 +559,13 @@ namespace Comocap
         }
     }
 
+    public sealed class SimScenarioHandle : SafeHandleZeroOrMinusOneIsInvalid
+    {
+        public SimScenarioHandle() : base(true) { }
+        internal SimScenarioHandle(IntPtr h) : base(true) { SetHandle(h); }
+        protected override bool ReleaseHandle() { Plugin.simDestroy(handle); return true; }
+    }
+
     // ---- objects ------------------------------------------------------------------------------
 
     /// <summary>Who wears which transceiver, and the fixed ones in the room. Build it, create
@@ -456,6 +574,8 @@ namespace Comocap
     {
         public const uint EnvironmentUser = uint.MaxValue;
         internal readonly RigHandle Handle;
+
+        internal Rig(RigHandle handle) { Handle = handle; }
 
         public Rig()
         {
@@ -643,5 +763,152 @@ namespace Comocap
         }
 
         public string LastError { get { return Marshal.PtrToStringAnsi(Plugin.inboxLastError(Handle)); } }
+    }
+
+    /// <summary>A simulated scenario (comocap_sim.h, table 1.1): real motion capture drives
+    /// simulated transceivers; each Step gives a cycle's ranges, headset fixes and ground truth.
+    /// Not internally synchronised: one thread at a time. Per-cycle calls fill caller-owned
+    /// arrays (Type set once with the Init() helpers) and do not allocate.</summary>
+    public sealed class Scenario : IDisposable
+    {
+        internal readonly SimScenarioHandle Handle;
+        private const int MessageCapacity = 1024;
+
+        private Scenario(IntPtr h) { Handle = new SimScenarioHandle(h); }
+
+        private static void RequireSimulator()
+        {
+            if (!Plugin.HasSimulator)
+                throw new ComocapException(Result.ErrorVersionUnsupported, "the plugin's table " +
+                    Plugin.VersionMajor(Plugin.NegotiatedVersion) + "." + Plugin.VersionMinor(Plugin.NegotiatedVersion) +
+                    " has no simulator (needs 1.1)");
+        }
+
+        private static string Message(byte[] buffer)
+        {
+            int n = Array.IndexOf(buffer, (byte)0);
+            return System.Text.Encoding.UTF8.GetString(buffer, 0, n < 0 ? buffer.Length : n);
+        }
+
+        /// <summary>Two BVH files (person A and B). layout: "paper2", "room4", "room8", a JSON file,
+        /// or null for room4; placementPath: a JSON placement or null for the built-in 13.</summary>
+        public static Scenario CreateBvh(string bvhA, string bvhB, SimOptions options, string layout, string placementPath)
+        {
+            RequireSimulator();
+            IntPtr layoutText = layout == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(layout);
+            IntPtr placementText = placementPath == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(placementPath);
+            try
+            {
+                options.Layout = layoutText;
+                options.PlacementPath = placementText;
+                byte[] message = new byte[MessageCapacity];
+                IntPtr h;
+                Result r = Plugin.simCreateBvh(bvhA, bvhB, ref options, out h, message, new UIntPtr((uint)message.Length));
+                if (r < 0) throw new ComocapException(r, Message(message));
+                return new Scenario(h);
+            }
+            finally
+            {
+                if (layoutText != IntPtr.Zero) Marshal.FreeHGlobal(layoutText);
+                if (placementText != IntPtr.Zero) Marshal.FreeHGlobal(placementText);
+            }
+        }
+
+        /// <summary>A CSV "time_s,user,transceiver,x,y,z" (docs/simulator.md).</summary>
+        public static Scenario CreateCsv(string csvPath, SimOptions options, string layout)
+        {
+            RequireSimulator();
+            IntPtr layoutText = layout == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(layout);
+            try
+            {
+                options.Layout = layoutText;
+                options.PlacementPath = IntPtr.Zero;
+                byte[] message = new byte[MessageCapacity];
+                IntPtr h;
+                Result r = Plugin.simCreateCsv(csvPath, ref options, out h, message, new UIntPtr((uint)message.Length));
+                if (r < 0) throw new ComocapException(r, Message(message));
+                return new Scenario(h);
+            }
+            finally { if (layoutText != IntPtr.Zero) Marshal.FreeHGlobal(layoutText); }
+        }
+
+        public void Dispose() { Handle.Dispose(); }
+
+        public string LastError { get { return Marshal.PtrToStringAnsi(Plugin.simLastError(Handle)); } }
+
+        private void Check(Result r) { if (r < 0) throw new ComocapException(r, LastError); }
+
+        public SimInfo Info
+        {
+            get { SimInfo info = SimInfo.Init(); Check(Plugin.simGetInfo(Handle, ref info)); return info; }
+        }
+
+        /// <summary>A new rig with the scenario's users and transceivers (dispose it after
+        /// creating the trackers).</summary>
+        public Rig CreateRig()
+        {
+            IntPtr h;
+            Check(Plugin.simCreateRig(Handle, out h));
+            return new Rig(new RigHandle(h));
+        }
+
+        /// <summary>Generates the next cycle; false after the last one (EndOfStream).</summary>
+        public bool Step(out double time)
+        {
+            Result r = Plugin.simStep(Handle, out time);
+            Check(r);
+            return r == Result.Success;
+        }
+
+        public void Reset() { Check(Plugin.simReset(Handle)); }
+
+        /// <summary>How many ranges this cycle has (the first call of the two-call idiom).</summary>
+        public int RangeCount()
+        {
+            uint count;
+            Check(Plugin.simGetRanges(Handle, 0u, out count, null));
+            return (int)count;
+        }
+
+        /// <summary>Fills ranges with this cycle's ranges; returns the count. Each element's Type
+        /// must be RangeMeasurement; throws SizeInsufficient if the array is too short.</summary>
+        public int GetRanges(RangeMeasurement[] ranges)
+        {
+            uint count;
+            Check(Plugin.simGetRanges(Handle, (uint)ranges.Length, out count, ranges));
+            return (int)count;
+        }
+
+        /// <summary>This cycle's headset fixes (Type PositionFix); returns the count.</summary>
+        public int GetFixes(PositionFix[] fixes)
+        {
+            uint count;
+            Check(Plugin.simGetFixes(Handle, (uint)fixes.Length, out count, fixes));
+            return (int)count;
+        }
+
+        /// <summary>Every body transceiver's true position at this cycle (Type SimTruth), rig order.</summary>
+        public int GetTruth(SimTruth[] truth)
+        {
+            uint count;
+            Check(Plugin.simGetTruth(Handle, (uint)truth.Length, out count, truth));
+            return (int)count;
+        }
+
+        /// <summary>A user's true joint positions as x,y,z triples; returns the joint count
+        /// (xyz must hold 3 per joint; an empty array asks the count).</summary>
+        public int GetJoints(uint userId, double[] xyz)
+        {
+            uint count;
+            Check(Plugin.simGetJoints(Handle, userId, (uint)(xyz.Length / 3), out count, xyz.Length == 0 ? null : xyz));
+            return (int)count;
+        }
+
+        /// <summary>The BVH name of a user's joint, null for a bad user id or index.</summary>
+        public string JointName(uint userId, uint index)
+        {
+            IntPtr name = Plugin.simJointName(Handle, userId, index);
+            return name == IntPtr.Zero ? null : Marshal.PtrToStringAnsi(name);
+        }
     }
 }

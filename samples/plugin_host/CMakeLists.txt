@@ -25,6 +25,14 @@ if(COMOCAP_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -E compare_files ${out}/estimates_direct.txt ${out}/estimates_inbox.txt)
   set_tests_properties(plugin_host_inbox_matches_direct PROPERTIES LABELS "plugin;sample"
     FIXTURES_REQUIRED "plugin_host_reference;plugin_host_inbox_estimates")
+  # The CMU handshake through the simulator of table 1.1, a short range; its final estimates are
+  # the reference for the C# binding's handshake run.
+  set(cmu ${CMAKE_SOURCE_DIR}/samples/data/mocap/cmu)
+  add_test(NAME plugin_host_handshake
+    COMMAND plugin_host --plugin $<TARGET_FILE:comocap_plugin> --scene handshake --frames 150
+            --bvh-a ${cmu}/18_01.bvh --bvh-b ${cmu}/19_01.bvh --out ${out}/handshake_estimates.txt
+            --max-rms-mm 10)
+  set_tests_properties(plugin_host_handshake PROPERTIES LABELS "plugin;sample" FIXTURES_SETUP plugin_host_handshake_reference)
   # Bad input: exit code 2 and a message; a missing plugin: exit code 1.
   set(expect ${CMAKE_SOURCE_DIR}/tests/plugin/expect_exit.cmake)
   add_test(NAME plugin_host_bad_option
@@ -42,6 +50,19 @@ if(COMOCAP_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND}
             "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--api-version;2.0"
             -DEXIT=1 "-DPATTERN=refused table version 2.0 .result -7, COMOCAP_ERROR_VERSION_UNSUPPORTED" -P ${expect})
+  add_test(NAME plugin_host_bad_scene
+    COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:plugin_host>;--scene;dance" -DEXIT=2
+            "-DPATTERN=--scene wants synthetic or handshake" -P ${expect})
+  add_test(NAME plugin_host_handshake_missing_bvh
+    COMMAND ${CMAKE_COMMAND}
+            "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--scene;handshake;--bvh-a;${out}/no-such.bvh;--bvh-b;${cmu}/19_01.bvh"
+            -DEXIT=1 "-DPATTERN=sim_scenario_create_bvh failed: COMOCAP_ERROR_FILE_IO.*no-such.bvh" -P ${expect})
+  # A host that negotiated 1.0 sees no simulator: it says so instead of calling past the table.
+  add_test(NAME plugin_host_handshake_needs_1_1
+    COMMAND ${CMAKE_COMMAND}
+            "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--api-version;1.0;--scene;handshake"
+            -DEXIT=1 "-DPATTERN=needs table 1.1 .the simulator.; the plugin gave 1.0" -P ${expect})
   set_tests_properties(plugin_host_bad_option plugin_host_bad_method plugin_host_missing_plugin plugin_host_refused_major
+    plugin_host_bad_scene plugin_host_handshake_missing_bvh plugin_host_handshake_needs_1_1
     PROPERTIES LABELS "plugin;sample")
 endif()

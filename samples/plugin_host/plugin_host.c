@@ -1,14 +1,18 @@
 /* plugin_host - what an engine does with the comocap plugin, in C99:
  *   1. dlopen() libcomocap_plugin.so and look up its one entry point;
  *   2. negotiate the table version (refusals are reported and end the program);
- *   3. build a two-person rig and a tracker, and track a synthetic scene through the table only;
- *   4. with --feed inbox, a "network" thread pushes each frame's ranges into the tracker's inbox
- *      while the main thread polls once a frame: drain, advance, read - the engine pattern.
+ *   3. build a two-person rig and a tracker, and track a scene through the table only:
+ *      --scene synthetic (default): two walkers with noise made here (scene.h);
+ *      --scene handshake: the CMU handshake pair (two BVH files) run through the simulator of
+ *      table 1.1 (comocap_sim.h), which gives the rig, each cycle's ranges and the ground truth;
+ *   4. with --feed inbox (synthetic scene), a "network" thread pushes each frame's ranges into the
+ *      tracker's inbox while the main thread polls once a frame: drain, advance, read.
  * It prints the tracking errors and can write the final estimates to a file (--out) that the C#
  * binding's test compares with its own run of the same scene.
  *
- *   plugin_host [--plugin PATH] [--frames N] [--method NAME] [--feed direct|inbox]
- *               [--out FILE] [--max-rms-mm X] [--api-version MAJOR.MINOR]
+ *   plugin_host [--plugin PATH] [--scene synthetic|handshake] [--frames N] [--method NAME]
+ *               [--feed direct|inbox] [--out FILE] [--max-rms-mm X] [--api-version MAJOR.MINOR]
+ *               [--bvh-a FILE] [--bvh-b FILE] [--layout NAME]   (handshake scene)
  * (--api-version asks for another table version than the one compiled in, to see a refusal.)
  * Exit codes: 0 ok, 1 failure (including an error bound exceeded), 2 bad input. */
 #define _POSIX_C_SOURCE 200809L
@@ -298,20 +302,186 @@ static int track_inbox(comocap_tracker tracker, int frames, errors* acc) {
   return status;
 }
 
+
+/* ---- the handshake scene: the simulator of table 1.1 ---------------------------------------- */
+
+/* Ids of the simulator (comocap_sim.h): user u wears (u + 1) * 100 + k; the built-in placement
+ * puts the right wrist at k = 8. */
+enum { kRightWristA = 108, kRightWristB = 208 };
+
+typedef struct handshake_options {
+  const char* bvh_a;
+  const char* bvh_b;
+  const char* layout;
+} handshake_options;
+
+static int sim_failed(comocap_result r, const char* what, comocap_sim_scenario scenario) {
+  return failed(r, what, api->sim_scenario_last_error(scenario));
+}
+
+/* Errors of one cycle against the simulator's truth, after 0.5 s of settling. */
+static int accumulate_handshake(comocap_tracker tracker, double t, const comocap_sim_truth* truth,
+                                uint32_t truth_count, errors* acc) {
+  const double* wrist_a = NULL;
+  const double* wrist_b = NULL;
+  comocap_relative_position rel = COMOCAP_RELATIVE_POSITION_INIT;
+  comocap_result r;
+  uint32_t i;
+  int a;
+  if (t < 0.5) return 0;
+  for (i = 0; i < truth_count; ++i) {
+    comocap_transceiver_state s = COMOCAP_TRANSCEIVER_STATE_INIT;
+    if (truth[i].transceiver_id == kRightWristA) wrist_a = truth[i].position;
+    if (truth[i].transceiver_id == kRightWristB) wrist_b = truth[i].position;
+    r = api->tracker_get_state(tracker, truth[i].transceiver_id, &s);
+    if (failed(r, "tracker_get_state", api->tracker_last_error(tracker))) return 1;
+    if (r != COMOCAP_SUCCESS) continue; /* NOT_READY */
+    for (a = 0; a < 3; ++a) acc->sum_sq += (s.position[a] - truth[i].position[a]) * (s.position[a] - truth[i].position[a]);
+    ++acc->count;
+  }
+  if (wrist_a == NULL || wrist_b == NULL) {
+    fprintf(stderr, "plugin_host: the scenario has no right wrists %d and %d\n", kRightWristA, kRightWristB);
+    return 1;
+  }
+  /* A's right wrist to B's: the vector a handshake needs to be right. */
+  r = api->tracker_get_relative(tracker, kRightWristA, kRightWristB, &rel);
+  if (failed(r, "tracker_get_relative", api->tracker_last_error(tracker))) return 1;
+  if (r == COMOCAP_SUCCESS) {
+    for (a = 0; a < 3; ++a) {
+      const double d = rel.offset[a] - (wrist_b[a] - wrist_a[a]);
+      acc->rel_sum_sq += d * d;
+    }
+    ++acc->rel_count;
+  }
+  return 0;
+}
+
+/* Grows buf (element size bytes) to hold at least count elements; only when a cycle has more
+ * than any before, so the steady state does not allocate. */
+static int reserve(void** buf, uint32_t* capacity, uint32_t count, size_t size) {
+  void* grown;
+  if (count <= *capacity) return 0;
+  grown = realloc(*buf, (size_t)count * size);
+  if (grown == NULL) {
+    fprintf(stderr, "plugin_host: out of memory\n");
+    return 1;
+  }
+  *buf = grown;
+  *capacity = count;
+  return 0;
+}
+
+/* Creates the scenario, the tracker on its rig, and tracks up to frames cycles. */
+static int track_handshake(const handshake_options* options, comocap_method method, int* frames,
+                           comocap_tracker* out_tracker, errors* acc) {
+  comocap_sim_options sim = COMOCAP_SIM_OPTIONS_INIT;
+  comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
+  comocap_tracker_config config = COMOCAP_TRACKER_CONFIG_INIT;
+  comocap_sim_scenario scenario = NULL;
+  comocap_rig rig = NULL;
+  comocap_range_measurement* ranges = NULL;
+  comocap_position_fix* fixes = NULL;
+  comocap_sim_truth* truth = NULL;
+  uint32_t range_capacity = 0, fix_capacity = 0, truth_capacity = 0, count, i;
+  char message[1024] = "";
+  comocap_result r;
+  int f, status = 1;
+  if (!COMOCAP_PLUGIN_API_HAS(api, sim_scenario_create_bvh)) {
+    fprintf(stderr, "plugin_host: the handshake scene needs table 1.1 (the simulator); the plugin gave %u.%u\n",
+            COMOCAP_VERSION_MAJOR(api->version), COMOCAP_VERSION_MINOR(api->version));
+    return 1;
+  }
+  sim.layout = options->layout;
+  r = api->sim_scenario_create_bvh(options->bvh_a, options->bvh_b, &sim, &scenario, message, sizeof message);
+  if (failed(r, "sim_scenario_create_bvh", message)) return 1;
+  if (sim_failed(api->sim_scenario_get_info(scenario, &info), "sim_scenario_get_info", scenario) ||
+      sim_failed(api->sim_scenario_create_rig(scenario, &rig), "sim_scenario_create_rig", scenario)) {
+    goto done;
+  }
+  config.method = method;
+  r = api->tracker_create(rig, &config, out_tracker);
+  if (failed(r, "tracker_create", api->rig_last_error(rig))) goto done;
+  if (*frames > (int)info.cycles) *frames = (int)info.cycles;
+  printf("plugin_host: handshake %s + %s, layout %s: %u users, %u body + %u environment transceivers, "
+         "%d of %u cycles at %.0f Hz, %s, B moved %.3f m\n",
+         options->bvh_a, options->bvh_b, options->layout, info.users, info.body_transceivers,
+         info.environment_transceivers, *frames, info.cycles, info.rate_hz, api->method_name(method),
+         info.alignment_shift);
+  for (f = 1; f <= *frames; ++f) {
+    double t = 0.0;
+    if (sim_failed(api->sim_scenario_step(scenario, &t), "sim_scenario_step", scenario)) goto done;
+    /* Two-call idiom: ask the count, then fill (the buffers grow only on a new maximum). */
+    if (sim_failed(api->sim_scenario_get_ranges(scenario, 0, &count, NULL), "sim_scenario_get_ranges", scenario) ||
+        reserve((void**)&ranges, &range_capacity, count, sizeof *ranges)) {
+      goto done;
+    }
+    for (i = 0; i < count; ++i) {
+      comocap_range_measurement init = COMOCAP_RANGE_MEASUREMENT_INIT;
+      ranges[i] = init;
+    }
+    if (sim_failed(api->sim_scenario_get_ranges(scenario, count, &count, ranges), "sim_scenario_get_ranges", scenario) ||
+        failed(api->tracker_push_ranges(*out_tracker, ranges, count), "tracker_push_ranges",
+               api->tracker_last_error(*out_tracker))) {
+      goto done;
+    }
+    if (sim_failed(api->sim_scenario_get_fixes(scenario, 0, &count, NULL), "sim_scenario_get_fixes", scenario) ||
+        reserve((void**)&fixes, &fix_capacity, count, sizeof *fixes)) {
+      goto done;
+    }
+    for (i = 0; i < count; ++i) {
+      comocap_position_fix init = COMOCAP_POSITION_FIX_INIT;
+      fixes[i] = init;
+    }
+    if (count > 0 &&
+        sim_failed(api->sim_scenario_get_fixes(scenario, count, &count, fixes), "sim_scenario_get_fixes", scenario)) {
+      goto done;
+    }
+    for (i = 0; i < count; ++i) {
+      if (failed(api->tracker_push_fix(*out_tracker, &fixes[i]), "tracker_push_fix",
+                 api->tracker_last_error(*out_tracker))) {
+        goto done;
+      }
+    }
+    if (failed(api->tracker_advance(*out_tracker, t), "tracker_advance", api->tracker_last_error(*out_tracker)) ||
+        sim_failed(api->sim_scenario_get_truth(scenario, 0, &count, NULL), "sim_scenario_get_truth", scenario) ||
+        reserve((void**)&truth, &truth_capacity, count, sizeof *truth)) {
+      goto done;
+    }
+    for (i = 0; i < count; ++i) {
+      comocap_sim_truth init = COMOCAP_SIM_TRUTH_INIT;
+      truth[i] = init;
+    }
+    if (sim_failed(api->sim_scenario_get_truth(scenario, count, &count, truth), "sim_scenario_get_truth", scenario) ||
+        accumulate_handshake(*out_tracker, t, truth, count, acc)) {
+      goto done;
+    }
+  }
+  status = 0;
+done:
+  free(ranges);
+  free(fixes);
+  free(truth);
+  api->rig_destroy(rig); /* the tracker keeps a copy */
+  api->sim_scenario_destroy(scenario);
+  return status;
+}
+
 /* ---- output -------------------------------------------------------------------------------- */
 
 /* One line per body transceiver in rig order: id initialised p[3] v[3] P[9], full precision. */
+enum { kMaxBody = 256 };
+
 static int write_estimates(comocap_tracker tracker, const char* path) {
-  comocap_transceiver_state states[SCENE_BODY];
+  static comocap_transceiver_state states[kMaxBody];
   uint32_t count = 0, i;
   int a;
   FILE* file;
   comocap_result r;
-  for (i = 0; i < SCENE_BODY; ++i) {
+  for (i = 0; i < kMaxBody; ++i) {
     comocap_transceiver_state init = COMOCAP_TRANSCEIVER_STATE_INIT;
     states[i] = init;
   }
-  r = api->tracker_get_states(tracker, SCENE_BODY, &count, states);
+  r = api->tracker_get_states(tracker, kMaxBody, &count, states);
   if (failed(r, "tracker_get_states", api->tracker_last_error(tracker))) return 1;
   file = fopen(path, "w");
   if (file == NULL) {
@@ -340,8 +510,9 @@ static int write_estimates(comocap_tracker tracker, const char* path) {
 static int usage(const char* problem) {
   fprintf(stderr,
           "plugin_host: %s\n"
-          "usage: plugin_host [--plugin PATH] [--frames N] [--method NAME] [--feed direct|inbox]\n"
-          "                   [--out FILE] [--max-rms-mm X] [--api-version MAJOR.MINOR]\n",
+          "usage: plugin_host [--plugin PATH] [--scene synthetic|handshake] [--frames N] [--method NAME]\n"
+          "                   [--feed direct|inbox] [--out FILE] [--max-rms-mm X] [--api-version MAJOR.MINOR]\n"
+          "                   [--bvh-a FILE] [--bvh-b FILE] [--layout paper2|room4|room8|FILE]  (handshake)\n",
           problem);
   return kExitBadInput;
 }
@@ -351,6 +522,8 @@ int main(int argc, char** argv) {
   const char* method_name = "comocap";
   const char* feed = "direct";
   const char* out_path = NULL;
+  const char* scene = "synthetic";
+  handshake_options handshake = {"samples/data/mocap/cmu/18_01.bvh", "samples/data/mocap/cmu/19_01.bvh", "room4"};
   int frames = 300, i, status;
   double max_rms_mm = 0.0, rms_mm, rel_mm;
   uint32_t requested_version = COMOCAP_PLUGIN_API_VERSION;
@@ -379,6 +552,15 @@ int main(int argc, char** argv) {
     } else if (strcmp(argv[i], "--feed") == 0) {
       if (strcmp(value, "direct") != 0 && strcmp(value, "inbox") != 0) return usage("--feed wants direct or inbox");
       feed = value;
+    } else if (strcmp(argv[i], "--scene") == 0) {
+      if (strcmp(value, "synthetic") != 0 && strcmp(value, "handshake") != 0) return usage("--scene wants synthetic or handshake");
+      scene = value;
+    } else if (strcmp(argv[i], "--bvh-a") == 0) {
+      handshake.bvh_a = value;
+    } else if (strcmp(argv[i], "--bvh-b") == 0) {
+      handshake.bvh_b = value;
+    } else if (strcmp(argv[i], "--layout") == 0) {
+      handshake.layout = value;
     } else if (strcmp(argv[i], "--out") == 0) {
       out_path = value;
     } else if (strcmp(argv[i], "--api-version") == 0) {
@@ -394,6 +576,9 @@ int main(int argc, char** argv) {
     }
     ++i;
   }
+  if (strcmp(scene, "handshake") == 0 && strcmp(feed, "inbox") == 0) {
+    return usage("--feed inbox is for the synthetic scene (the handshake is fed directly)");
+  }
 
   library = load_plugin(plugin_path, requested_version);
   if (library == NULL) return kExitFailure;
@@ -401,13 +586,21 @@ int main(int argc, char** argv) {
     dlclose(library);
     return usage("--method wants comocap, ms-comocap, env-only or joint");
   }
-  if (make_tracker(method, &tracker)) {
-    dlclose(library);
-    return kExitFailure;
+  if (strcmp(scene, "handshake") == 0) {
+    status = track_handshake(&handshake, method, &frames, &tracker, &acc);
+    if (status != 0 && tracker == NULL) {
+      dlclose(library);
+      return kExitFailure;
+    }
+  } else {
+    if (make_tracker(method, &tracker)) {
+      dlclose(library);
+      return kExitFailure;
+    }
+    printf("plugin_host: %d users x %d transceivers, %d anchors, %d frames at %.0f Hz, %s, feed %s\n",
+           SCENE_USERS, SCENE_PER_USER, SCENE_ANCHORS, frames, SCENE_RATE, api->method_name(method), feed);
+    status = strcmp(feed, "inbox") == 0 ? track_inbox(tracker, frames, &acc) : track_direct(tracker, frames, &acc);
   }
-  printf("plugin_host: %d users x %d transceivers, %d anchors, %d frames at %.0f Hz, %s, feed %s\n",
-         SCENE_USERS, SCENE_PER_USER, SCENE_ANCHORS, frames, SCENE_RATE, api->method_name(method), feed);
-  status = strcmp(feed, "inbox") == 0 ? track_inbox(tracker, frames, &acc) : track_direct(tracker, frames, &acc);
   if (status == 0 && failed(api->tracker_get_diagnostics(tracker, &diag), "tracker_get_diagnostics",
                             api->tracker_last_error(tracker))) {
     status = 1;
@@ -416,7 +609,12 @@ int main(int argc, char** argv) {
     rms_mm = acc.count ? 1000.0 * sqrt(acc.sum_sq / acc.count) : -1.0;
     rel_mm = acc.rel_count ? 1000.0 * sqrt(acc.rel_sum_sq / acc.rel_count) : -1.0;
     printf("rms_mm %.3f (3-D error of every body transceiver after 0.5 s, %ld samples)\n", rms_mm, acc.count);
-    printf("rel_rms_mm %.3f (error of the vector between the users' top transceivers)\n", rel_mm);
+    if (strcmp(scene, "handshake") == 0) {
+      printf("rel_wrist_rms_mm %.3f (error of the vector from A's right wrist to B's, %ld samples)\n", rel_mm,
+             acc.rel_count);
+    } else {
+      printf("rel_rms_mm %.3f (error of the vector between the users' top transceivers)\n", rel_mm);
+    }
     printf("ranges used %llu, gated %llu\n", (unsigned long long)diag.total_used,
            (unsigned long long)diag.total_gated);
     if (acc.count == 0) {

@@ -108,7 +108,7 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   EXPECT_GE(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
   // Every member after the two header words is a function pointer and none is missing.
   const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
-  EXPECT_EQ(functions, 31u);
+  EXPECT_EQ(functions, 31u + 13u);  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h
   for (size_t i = 0; i < functions; ++i) {
     void* fn = nullptr;
     std::memcpy(&fn, reinterpret_cast<const char*>(api_) + offsetof(comocap_plugin_api, get_version) + i * sizeof(void*),
@@ -121,14 +121,72 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
 
 TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   const comocap_plugin_api* newer = nullptr;
-  // A host from the future (minor 9) gets what this plugin has: minor 0, and can see it.
+  // A host from the future (minor 9) gets what this plugin has: minor 1, and can see it.
   ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 9, 3), &newer), COMOCAP_SUCCESS);
-  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 0, 0));
-  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, inbox_last_error));
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 1, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_1);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, sim_scenario_joint_name));
   const comocap_plugin_api* patched = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 0, 77), &patched), COMOCAP_SUCCESS);
-  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 0, 0));
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 1, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 1, 0));
+}
+
+TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
+  // A host compiled against 1.0 gets exactly the 1.0 prefix: its size, its version, and the
+  // simulator members are outside it (and NULL in that table, never reached by such a host).
+  const comocap_plugin_api* old = nullptr;
+  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_0, &old), COMOCAP_SUCCESS);
+  EXPECT_EQ(old->version, COMOCAP_MAKE_VERSION(1, 0, 0));
+  EXPECT_EQ(old->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
+  EXPECT_EQ(old->struct_size, 8u + 31u * sizeof(void*));
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(old, inbox_last_error));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(old, sim_scenario_create_bvh));
+  // The 1.0 members are the same functions in both tables.
+  EXPECT_EQ(std::memcmp(reinterpret_cast<const char*>(old) + 8, reinterpret_cast<const char*>(api_) + 8,
+                        COMOCAP_PLUGIN_API_SIZE_1_0 - 8),
+            0);
+  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_1);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_create_bvh));
+}
+
+TEST_F(Plugin, RunsTheSimulatorThroughTheTable) {
+  ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_joint_name));
+  const std::string dir = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/mocap/cmu/";
+  comocap_sim_scenario scenario = nullptr;
+  char message[512] = "";
+  ASSERT_EQ(api_->sim_scenario_create_bvh((dir + "18_01.bvh").c_str(), (dir + "19_01.bvh").c_str(), nullptr,
+                                          &scenario, message, sizeof message),
+            COMOCAP_SUCCESS)
+      << message;
+  comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
+  ASSERT_EQ(api_->sim_scenario_get_info(scenario, &info), COMOCAP_SUCCESS);
+  EXPECT_EQ(info.users, 2u);
+  EXPECT_EQ(info.body_transceivers, 26u);
+  EXPECT_EQ(info.environment_transceivers, 4u);
+  comocap_rig rig = nullptr;
+  ASSERT_EQ(api_->sim_scenario_create_rig(scenario, &rig), COMOCAP_SUCCESS);
+  uint32_t users = 0, body = 0, env = 0;
+  ASSERT_EQ(api_->rig_get_counts(rig, &users, &body, &env), COMOCAP_SUCCESS);
+  EXPECT_EQ(body, 26u);
+  api_->rig_destroy(rig);
+  // Before the first step there are no ranges; after it, 429 for two people in room4.
+  uint32_t count = 0;
+  EXPECT_EQ(api_->sim_scenario_get_ranges(scenario, 0, &count, nullptr), COMOCAP_ERROR_CALL_ORDER);
+  double t = -1.0;
+  ASSERT_EQ(api_->sim_scenario_step(scenario, &t), COMOCAP_SUCCESS);
+  ASSERT_EQ(api_->sim_scenario_get_ranges(scenario, 0, &count, nullptr), COMOCAP_SUCCESS);
+  EXPECT_EQ(count, 429u);
+  EXPECT_NE(api_->sim_scenario_joint_name(scenario, 1, 0), nullptr);
+  EXPECT_EQ(api_->sim_scenario_joint_name(scenario, 99, 0), nullptr);
+  api_->sim_scenario_destroy(scenario);
+  api_->sim_scenario_destroy(nullptr);  // a no-op
+  // A missing file: refused with a message naming it, and no scenario.
+  scenario = reinterpret_cast<comocap_sim_scenario>(&count);
+  EXPECT_EQ(api_->sim_scenario_create_bvh((dir + "no-such.bvh").c_str(), (dir + "19_01.bvh").c_str(), nullptr,
+                                          &scenario, message, sizeof message),
+            COMOCAP_ERROR_FILE_IO);
+  EXPECT_EQ(scenario, nullptr);
+  EXPECT_NE(std::string(message).find("no-such.bvh"), std::string::npos) << message;
 }
 
 TEST_F(Plugin, RefusesAnotherMajorAndClearsTheOutPointer) {

@@ -67,7 +67,36 @@ int main(int argc, char** argv) {
   FIELD("InboxStats", comocap_plugin_inbox_stats, "Refused", refused);
   FIELD("InboxStats", comocap_plugin_inbox_stats, "LastRefusal", last_refusal);
   FIELD("InboxStats", comocap_plugin_inbox_stats, "HighWater", high_water);
-  SIZE("NativeTable", comocap_plugin_api);
+  SIZE("SimOptions", comocap_sim_options);
+  FIELD("SimOptions", comocap_sim_options, "Layout", layout);
+  FIELD("SimOptions", comocap_sim_options, "PlacementPath", placement_path);
+  FIELD("SimOptions", comocap_sim_options, "RateHz", rate_hz);
+  FIELD("SimOptions", comocap_sim_options, "Seed", seed);
+  FIELD("SimOptions", comocap_sim_options, "ContactDistance", contact_distance);
+  FIELD("SimOptions", comocap_sim_options, "Timing", timing);
+  FIELD("SimOptions", comocap_sim_options, "SpeedOfSound", speed_of_sound);
+  FIELD("SimOptions", comocap_sim_options, "DropoutProbability", dropout_probability);
+  FIELD("SimOptions", comocap_sim_options, "PaperOcclusion", paper_occlusion);
+  FIELD("SimOptions", comocap_sim_options, "Headset", headset);
+  SIZE("SimInfo", comocap_sim_info);
+  FIELD("SimInfo", comocap_sim_info, "Users", users);
+  FIELD("SimInfo", comocap_sim_info, "Cycles", cycles);
+  FIELD("SimInfo", comocap_sim_info, "RateHz", rate_hz);
+  FIELD("SimInfo", comocap_sim_info, "AlignmentShift", alignment_shift);
+  FIELD("SimInfo", comocap_sim_info, "ApproachAxis", approach_axis);
+  SIZE("SimTruth", comocap_sim_truth);
+  FIELD("SimTruth", comocap_sim_truth, "TransceiverId", transceiver_id);
+  FIELD("SimTruth", comocap_sim_truth, "UserId", user_id);
+  FIELD("SimTruth", comocap_sim_truth, "Position", position);
+  /* The binding reads 1.0 as NativeTable and the 1.1 group as NativeSimGroup right after it. */
+  printf("NativeTable %u\n", (unsigned)COMOCAP_PLUGIN_API_SIZE_1_0);
+  printf("NativeSimGroup %u\n", (unsigned)(COMOCAP_PLUGIN_API_SIZE_1_1 - COMOCAP_PLUGIN_API_SIZE_1_0));
+  printf("NativeSimGroup.SimScenarioCreateBvh %u\n",
+         (unsigned)(offsetof(comocap_plugin_api, sim_scenario_create_bvh) - COMOCAP_PLUGIN_API_SIZE_1_0));
+  printf("NativeSimGroup.SimScenarioGetTruth %u\n",
+         (unsigned)(offsetof(comocap_plugin_api, sim_scenario_get_truth) - COMOCAP_PLUGIN_API_SIZE_1_0));
+  printf("NativeSimGroup.SimScenarioJointName %u\n",
+         (unsigned)(offsetof(comocap_plugin_api, sim_scenario_joint_name) - COMOCAP_PLUGIN_API_SIZE_1_0));
   FIELD("NativeTable", comocap_plugin_api, "GetVersion", get_version);
   FIELD("NativeTable", comocap_plugin_api, "TrackerCreate", tracker_create);
   FIELD("NativeTable", comocap_plugin_api, "TrackerGetUserStatus", tracker_get_user_status);

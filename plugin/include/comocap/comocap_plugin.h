@@ -26,7 +26,9 @@
  * network thread):
  *  - comocap_plugin_get_api and the returned table: any thread, any time while the plugin is
  *    loaded. The table is static storage; do not free it. Do not unload the plugin while any rig,
- *    tracker or inbox made through it is alive.
+ *    tracker, inbox or scenario made through it is alive.
+ *  - A simulator scenario (1.1) follows comocap_sim.h: not internally synchronised, one thread at
+ *    a time; it may live on another thread than the tracker it feeds.
  *  - Rigs and trackers are not internally synchronised (comocap.h). Give each tracker one owning
  *    thread - normally the engine's main thread - and make every tracker call there.
  *  - A network thread never touches a tracker. It pushes into the tracker's inbox
@@ -39,6 +41,7 @@
 #define COMOCAP_PLUGIN_H_
 
 #include <comocap/comocap.h>
+#include <comocap/comocap_sim.h>
 
 #if defined(_WIN32)
 #  define COMOCAP_PLUGIN_EXPORT __declspec(dllexport)
@@ -56,8 +59,10 @@ extern "C" {
 
 /** 1.0: every function of comocap.h and the inbox. */
 #define COMOCAP_PLUGIN_API_VERSION_1_0 COMOCAP_MAKE_VERSION(1, 0, 0)
+/** 1.1: 1.0 and every function of comocap_sim.h (the transceiver simulator). */
+#define COMOCAP_PLUGIN_API_VERSION_1_1 COMOCAP_MAKE_VERSION(1, 1, 0)
 /** The newest table version this header describes: pass it to comocap_plugin_get_api. */
-#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_0
+#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_1
 
 /** The exported symbol's name, for dlsym / GetProcAddress. */
 #define COMOCAP_PLUGIN_ENTRY_POINT_NAME "comocap_plugin_get_api"
@@ -201,8 +206,33 @@ typedef struct comocap_plugin_api {
                                     comocap_plugin_inbox_stats* out_stats);
   const char* (*inbox_last_error)(comocap_plugin_inbox inbox);
 
-  /* ---- 1.1 and later append here: one group per header (comocap_sim.h, comocap_io.h,
-   *      comocap_avatar.h, ...), in the order they are published. ---- */
+  /* ---- 1.1: comocap_sim.h (contracts there; check COMOCAP_PLUGIN_API_HAS(api, sim_scenario_create_bvh)) ---- */
+  comocap_result (*sim_scenario_create_bvh)(const char* bvh_a, const char* bvh_b,
+                                            const comocap_sim_options* options,
+                                            comocap_sim_scenario* out_scenario, char* error_message,
+                                            size_t error_capacity);
+  comocap_result (*sim_scenario_create_csv)(const char* csv_path, const comocap_sim_options* options,
+                                            comocap_sim_scenario* out_scenario, char* error_message,
+                                            size_t error_capacity);
+  void (*sim_scenario_destroy)(comocap_sim_scenario scenario);
+  const char* (*sim_scenario_last_error)(comocap_sim_scenario scenario);
+  comocap_result (*sim_scenario_get_info)(comocap_sim_scenario scenario, comocap_sim_info* out_info);
+  comocap_result (*sim_scenario_create_rig)(comocap_sim_scenario scenario, comocap_rig* out_rig);
+  comocap_result (*sim_scenario_step)(comocap_sim_scenario scenario, double* out_time);
+  comocap_result (*sim_scenario_reset)(comocap_sim_scenario scenario);
+  comocap_result (*sim_scenario_get_ranges)(comocap_sim_scenario scenario, uint32_t capacity,
+                                            uint32_t* out_count, comocap_range_measurement* out_ranges);
+  comocap_result (*sim_scenario_get_fixes)(comocap_sim_scenario scenario, uint32_t capacity,
+                                           uint32_t* out_count, comocap_position_fix* out_fixes);
+  comocap_result (*sim_scenario_get_truth)(comocap_sim_scenario scenario, uint32_t capacity,
+                                           uint32_t* out_count, comocap_sim_truth* out_truth);
+  comocap_result (*sim_scenario_get_joints)(comocap_sim_scenario scenario, uint32_t user_id,
+                                            uint32_t capacity, uint32_t* out_count, double* out_xyz);
+  const char* (*sim_scenario_joint_name)(comocap_sim_scenario scenario, uint32_t user_id,
+                                         uint32_t index);
+
+  /* ---- 1.2 and later append here: one group per header (comocap_avatar.h, comocap_io.h, ...),
+   *      in the order they are published. ---- */
 } comocap_plugin_api;
 
 /** Whether a table covers a member (it was negotiated at a version that has it). */
@@ -213,6 +243,10 @@ typedef struct comocap_plugin_api {
 /** The size of the 1.0 table: every plugin of major 1 fills at least this much. */
 #define COMOCAP_PLUGIN_API_SIZE_1_0 \
   (offsetof(comocap_plugin_api, inbox_last_error) + sizeof(void (*)(void)))
+
+/** The size of the 1.1 table: 1.0 and the comocap_sim.h group. */
+#define COMOCAP_PLUGIN_API_SIZE_1_1 \
+  (offsetof(comocap_plugin_api, sim_scenario_joint_name) + sizeof(void (*)(void)))
 
 /** The entry point's type, for the pointer dlsym returns. */
 typedef comocap_result (*comocap_plugin_get_api_fn)(uint32_t requested_version,

@@ -136,8 +136,10 @@ static class BindingTest
     static void CheckNegotiation()
     {
         Plugin.Load();
-        Expect(Plugin.NegotiatedVersion == Plugin.ApiVersion, "negotiated 1.0");
-        Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 7, 0)) == Plugin.MakeVersion(1, 0, 0), "a newer minor is answered with 1.0");
+        Expect(Plugin.NegotiatedVersion == Plugin.MakeVersion(1, 1, 0), "negotiated 1.1");
+        Expect(Plugin.HasSimulator, "the 1.1 table has the simulator");
+        Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 7, 0)) == Plugin.MakeVersion(1, 1, 0), "a newer minor is answered with 1.1");
+        Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 0, 0)) == Plugin.MakeVersion(1, 0, 0), "a 1.0 host is answered with 1.0");
         try
         {
             Plugin.Negotiate(Plugin.MakeVersion(2, 0, 0));
@@ -169,7 +171,7 @@ static class BindingTest
 
     static double CompareWithReference(Tracker tracker, Dictionary<uint, double[]> reference, string what)
     {
-        TransceiverState[] states = new TransceiverState[Scene.Body];
+        TransceiverState[] states = new TransceiverState[256];
         for (int i = 0; i < states.Length; ++i) states[i] = TransceiverState.Init();
         int count = tracker.GetStates(states);
         Expect(count == reference.Count, what + ": " + count + " states, the C host wrote " + reference.Count);
@@ -357,11 +359,155 @@ static class BindingTest
         }
     }
 
+
+    // The CMU handshake through the simulator of table 1.1, as plugin_host --scene handshake does
+    // (room4, the comocap method, default simulator options): same cycles, same final estimates.
+    const uint RightWristA = 108, RightWristB = 208; // comocap_sim.h ids: (u + 1) * 100 + k, k = 8
+
+    static void TrackHandshake(string bvhA, string bvhB, int frames, Dictionary<uint, double[]> reference)
+    {
+        using (Scenario scenario = Scenario.CreateBvh(bvhA, bvhB, SimOptions.Defaults(), "room4", null))
+        {
+            SimInfo info = scenario.Info;
+            Expect(info.Users == 2 && info.BodyTransceivers == 26 && info.EnvironmentTransceivers == 4,
+                   "handshake: 2 users, 26 body and 4 environment transceivers");
+            Tracker tracker;
+            using (Rig rig = scenario.CreateRig()) tracker = new Tracker(rig);
+            using (tracker)
+            {
+                if (frames > (int)info.Cycles) frames = (int)info.Cycles;
+                // Sized once from the first cycle's counts; the loop then reuses them.
+                RangeMeasurement[] ranges = new RangeMeasurement[0];
+                PositionFix[] fixes = new PositionFix[0];
+                SimTruth[] truth = new SimTruth[info.BodyTransceivers];
+                for (int i = 0; i < truth.Length; ++i) truth[i] = SimTruth.Init();
+                TransceiverState state = TransceiverState.Init();
+                RelativePosition relative = RelativePosition.Init();
+                double sumSq = 0.0, relSumSq = 0.0;
+                long samples = 0, relSamples = 0, allocated = 0, measuredCycles = 0;
+                // Warm-up: the first 5 cycles, and the first 5 after settling, whose first calls
+                // (a delegate's stub, the first use of an indexer) are compiled by the runtime.
+                const int warmUp = 5;
+                int settledAt = int.MaxValue;
+                for (int f = 1; f <= frames; ++f)
+                {
+                    long before = GC.GetAllocatedBytesForCurrentThread();
+                    double t;
+                    if (!scenario.Step(out t)) { Expect(false, "handshake: the scenario ended before cycle " + f); break; }
+                    int n = scenario.RangeCount();
+                    if (n > ranges.Length) ranges = Grow(ranges, n, new RangeMeasurement(0, 0, 0, 0, 0));
+                    n = scenario.GetRanges(ranges);
+                    tracker.PushRanges(ranges, n);
+                    PositionFix fixInit = new PositionFix(); fixInit.Type = StructureType.PositionFix;
+                    int nf = scenario.GetFixes(fixes);
+                    if (nf > fixes.Length) { fixes = Grow(fixes, nf, fixInit); nf = scenario.GetFixes(fixes); }
+                    for (int i = 0; i < nf; ++i) tracker.PushFix(ref fixes[i]);
+                    tracker.Advance(t);
+                    int nt = scenario.GetTruth(truth);
+                    // Every call is made every cycle (the first call through a delegate compiles
+                    // a stub, which the warm-up absorbs); errors count after 0.5 s of settling.
+                    bool settled = t >= 0.5;
+                    if (settled && settledAt == int.MaxValue) settledAt = f;
+                    int wristA = -1, wristB = -1;
+                    for (int i = 0; i < nt; ++i)
+                    {
+                        if (truth[i].TransceiverId == RightWristA) wristA = i;
+                        if (truth[i].TransceiverId == RightWristB) wristB = i;
+                        if (!tracker.TryGetState(truth[i].TransceiverId, ref state) || !settled) continue;
+                        for (int a = 0; a < 3; ++a)
+                            sumSq += (state.Position[a] - truth[i].Position[a]) * (state.Position[a] - truth[i].Position[a]);
+                        ++samples;
+                    }
+                    if (tracker.TryGetRelative(RightWristA, RightWristB, ref relative) && settled && wristA >= 0 && wristB >= 0)
+                    {
+                        for (int a = 0; a < 3; ++a)
+                        {
+                            double d = relative.Offset[a] - (truth[wristB].Position[a] - truth[wristA].Position[a]);
+                            relSumSq += d * d;
+                        }
+                        ++relSamples;
+                    }
+                    if (f > warmUp && (f < settledAt || f > settledAt + warmUp)) { allocated += GC.GetAllocatedBytesForCurrentThread() - before; ++measuredCycles; }
+                }
+                double rmsMm = 1000.0 * Math.Sqrt(sumSq / Math.Max(samples, 1));
+                double relMm = 1000.0 * Math.Sqrt(relSumSq / Math.Max(relSamples, 1));
+                Console.WriteLine("handshake: " + frames + " cycles, rms_mm " + rmsMm.ToString("F3", CultureInfo.InvariantCulture) +
+                                  ", rel_wrist_rms_mm " + relMm.ToString("F3", CultureInfo.InvariantCulture) +
+                                  ", managed bytes allocated per cycle after warm-up: " +
+                                  (allocated / (double)Math.Max(measuredCycles, 1)).ToString("F1", CultureInfo.InvariantCulture) +
+                                  " (" + measuredCycles + " cycles measured)");
+                Expect(samples > 0 && relSamples > 0, "handshake: estimates after 0.5 s");
+                Expect(allocated == 0, "handshake: the per-cycle loop allocated " + allocated + " managed bytes");
+                CompareWithReference(tracker, reference, "handshake");
+                CheckScenarioFailures(scenario, bvhA, bvhB);
+            }
+        }
+    }
+
+    static T[] Grow<T>(T[] old, int n, T init)
+    {
+        T[] grown = new T[n];
+        for (int i = 0; i < n; ++i) grown[i] = init;
+        return grown;
+    }
+
+    static void CheckScenarioFailures(Scenario scenario, string bvhA, string bvhB)
+    {
+        try
+        {
+            scenario.GetRanges(new RangeMeasurement[1]); // too small, and the tag is not set
+            Expect(false, "handshake: a one-element range array must be refused");
+        }
+        catch (ComocapException e)
+        {
+            Expect(e.Code == Result.ErrorSizeInsufficient, "handshake: short array refused with SizeInsufficient, got " + e.Code);
+        }
+        try
+        {
+            using (Scenario.CreateBvh(bvhB + ".missing", bvhB, SimOptions.Defaults(), null, null)) { }
+            Expect(false, "handshake: a missing BVH must be refused");
+        }
+        catch (ComocapException e)
+        {
+            Expect(e.Code == Result.ErrorFileIo && e.Message.Contains(".missing"),
+                   "handshake: a missing BVH is refused with FileIo and its name, got " + e.Message);
+        }
+        Scenario gone = Scenario.CreateBvh(bvhA, bvhB, SimOptions.Defaults(), null, null);
+        gone.Dispose();
+        try
+        {
+            double t;
+            gone.Step(out t);
+            Expect(false, "handshake: a disposed scenario must be refused");
+        }
+        catch (ObjectDisposedException)
+        {
+        }
+        Console.WriteLine("handshake: failures carry the code and the scenario's message; disposed scenarios refused");
+    }
+
     static int Main(string[] args)
     {
+        if (args.Length == 5 && args[0] == "--handshake")
+        {
+            try
+            {
+                Plugin.Load();
+                Expect(Plugin.HasSimulator, "the plugin has the simulator");
+                TrackHandshake(args[2], args[3], int.Parse(args[4], CultureInfo.InvariantCulture), ReadReference(args[1]));
+            }
+            catch (Exception e)
+            {
+                Console.Error.WriteLine("FAILED with an exception: " + e);
+                return 1;
+            }
+            if (failures > 0) Console.Error.WriteLine(failures + " checks failed");
+            return failures == 0 ? 0 : 1;
+        }
         if (args.Length != 3)
         {
-            Console.Error.WriteLine("usage: mono BindingTest.exe REFERENCE_ESTIMATES LAYOUT_FILE FRAMES");
+            Console.Error.WriteLine("usage: mono BindingTest.exe REFERENCE_ESTIMATES LAYOUT_FILE FRAMES\n" +
+                                    "       mono BindingTest.exe --handshake REFERENCE_ESTIMATES BVH_A BVH_B FRAMES");
             return 2;
         }
         try
