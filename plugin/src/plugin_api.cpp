@@ -16,6 +16,7 @@ constexpr uint32_t kPatch = COMOCAP_VERSION_PATCH(COMOCAP_PLUGIN_API_VERSION);
 constexpr uint32_t kSizeOfMinor[] = {
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_0),  // 1.0: comocap.h + inbox
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_1),  // 1.1: + comocap_sim.h
+    static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_2),  // 1.2: + comocap_avatar.h
 };
 static_assert(sizeof(kSizeOfMinor) / sizeof(kSizeOfMinor[0]) == kMinor + 1,
               "one size per published minor");
@@ -34,6 +35,10 @@ static_assert(offsetof(comocap_plugin_api, sim_scenario_create_bvh) == COMOCAP_P
               "1.1 appends directly after 1.0");
 static_assert(COMOCAP_PLUGIN_API_SIZE_1_1 == COMOCAP_PLUGIN_API_SIZE_1_0 + 13 * sizeof(void*),
               "1.1 adds the 13 functions of comocap_sim.h");
+static_assert(offsetof(comocap_plugin_api, avatar_create) == COMOCAP_PLUGIN_API_SIZE_1_1,
+              "1.2 appends directly after 1.1");
+static_assert(COMOCAP_PLUGIN_API_SIZE_1_2 == COMOCAP_PLUGIN_API_SIZE_1_1 + 18 * sizeof(void*),
+              "1.2 adds the 18 functions of comocap_avatar.h");
 
 constexpr comocap_plugin_api make_table(uint32_t minor) {
   comocap_plugin_api t{};
@@ -84,10 +89,29 @@ constexpr comocap_plugin_api make_table(uint32_t minor) {
   t.sim_scenario_get_truth = comocap_sim_scenario_get_truth;
   t.sim_scenario_get_joints = comocap_sim_scenario_get_joints;
   t.sim_scenario_joint_name = comocap_sim_scenario_joint_name;
+  if (minor < 2) return t;
+  t.avatar_create = comocap_avatar_create;
+  t.avatar_destroy = comocap_avatar_destroy;
+  t.avatar_last_error = comocap_avatar_last_error;
+  t.avatar_load = comocap_avatar_load;
+  t.avatar_get_nodes = comocap_avatar_get_nodes;
+  t.avatar_get_bone_node = comocap_avatar_get_bone_node;
+  t.avatar_get_skin_count = comocap_avatar_get_skin_count;
+  t.avatar_get_skin_joints = comocap_avatar_get_skin_joints;
+  t.avatar_get_local_transforms = comocap_avatar_get_local_transforms;
+  t.avatar_get_world_matrices = comocap_avatar_get_world_matrices;
+  t.avatar_get_skinning_matrices = comocap_avatar_get_skinning_matrices;
+  t.retarget_create = comocap_retarget_create;
+  t.retarget_destroy = comocap_retarget_destroy;
+  t.retarget_last_error = comocap_retarget_last_error;
+  t.retarget_set_site = comocap_retarget_set_site;
+  t.retarget_bind = comocap_retarget_bind;
+  t.retarget_update = comocap_retarget_update;
+  t.retarget_get_joint_positions = comocap_retarget_get_joint_positions;
   return t;
 }
 
-const comocap_plugin_api kTables[] = {make_table(0), make_table(1)};
+const comocap_plugin_api kTables[] = {make_table(0), make_table(1), make_table(2)};
 static_assert(sizeof(kTables) / sizeof(kTables[0]) == kMinor + 1, "one table per published minor");
 
 }  // namespace

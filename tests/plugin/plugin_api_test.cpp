@@ -108,7 +108,7 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   EXPECT_GE(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
   // Every member after the two header words is a function pointer and none is missing.
   const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
-  EXPECT_EQ(functions, 31u + 13u);  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h
+  EXPECT_EQ(functions, 31u + 13u + 18u);  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h; 1.2: comocap_avatar.h
   for (size_t i = 0; i < functions; ++i) {
     void* fn = nullptr;
     std::memcpy(&fn, reinterpret_cast<const char*>(api_) + offsetof(comocap_plugin_api, get_version) + i * sizeof(void*),
@@ -121,14 +121,21 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
 
 TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   const comocap_plugin_api* newer = nullptr;
-  // A host from the future (minor 9) gets what this plugin has: minor 1, and can see it.
+  // A host from the future (minor 9) gets what this plugin has: minor 2, and can see it.
   ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 9, 3), &newer), COMOCAP_SUCCESS);
-  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 1, 0));
-  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_1);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, sim_scenario_joint_name));
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 2, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_2);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, retarget_get_joint_positions));
+  // A 1.1 host gets the 1.1 prefix: the simulator, not the avatars.
+  const comocap_plugin_api* one_one = nullptr;
+  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_1, &one_one), COMOCAP_SUCCESS);
+  EXPECT_EQ(one_one->version, COMOCAP_MAKE_VERSION(1, 1, 0));
+  EXPECT_EQ(one_one->struct_size, COMOCAP_PLUGIN_API_SIZE_1_1);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_one, sim_scenario_joint_name));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_one, avatar_create));
   const comocap_plugin_api* patched = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 1, 77), &patched), COMOCAP_SUCCESS);
-  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 1, 0));
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 2, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 2, 0));
 }
 
 TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
@@ -145,7 +152,7 @@ TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
   EXPECT_EQ(std::memcmp(reinterpret_cast<const char*>(old) + 8, reinterpret_cast<const char*>(api_) + 8,
                         COMOCAP_PLUGIN_API_SIZE_1_0 - 8),
             0);
-  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_1);
+  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_2);
   EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_create_bvh));
 }
 
@@ -187,6 +194,85 @@ TEST_F(Plugin, RunsTheSimulatorThroughTheTable) {
             COMOCAP_ERROR_FILE_IO);
   EXPECT_EQ(scenario, nullptr);
   EXPECT_NE(std::string(message).find("no-such.bvh"), std::string::npos) << message;
+}
+
+TEST_F(Plugin, RetargetsTheHandshakeOntoAnAvatarThroughTheTable) {
+  ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, retarget_get_joint_positions));
+  const std::string data = std::string(COMOCAP_SAMPLE_DATA_DIR);
+  comocap_sim_scenario scenario = nullptr;
+  char message[512] = "";
+  ASSERT_EQ(api_->sim_scenario_create_bvh((data + "/mocap/cmu/18_01.bvh").c_str(),
+                                          (data + "/mocap/cmu/19_01.bvh").c_str(), nullptr, &scenario, message,
+                                          sizeof message),
+            COMOCAP_SUCCESS)
+      << message;
+  comocap_rig rig = nullptr;
+  ASSERT_EQ(api_->sim_scenario_create_rig(scenario, &rig), COMOCAP_SUCCESS);
+  comocap_tracker tracker = nullptr;
+  ASSERT_EQ(api_->tracker_create(rig, nullptr, &tracker), COMOCAP_SUCCESS) << api_->rig_last_error(rig);
+  api_->rig_destroy(rig);
+
+  comocap_avatar avatar = nullptr;
+  ASSERT_EQ(api_->avatar_create(&avatar), COMOCAP_SUCCESS);
+  comocap_avatar_load_info load = COMOCAP_AVATAR_LOAD_INFO_INIT;
+  const std::string missing = data + "/avatars/no-such.glb";
+  load.path = missing.c_str();
+  EXPECT_LT(api_->avatar_load(avatar, &load), 0);
+  EXPECT_NE(std::string(api_->avatar_last_error(avatar)).find("no-such.glb"), std::string::npos)
+      << api_->avatar_last_error(avatar);
+  const std::string glb = data + "/avatars/human-male.glb";
+  load.path = glb.c_str();
+  ASSERT_EQ(api_->avatar_load(avatar, &load), COMOCAP_SUCCESS) << api_->avatar_last_error(avatar);
+  int32_t hand = -1;
+  ASSERT_EQ(api_->avatar_get_bone_node(avatar, COMOCAP_BONE_RIGHT_HAND, &hand), COMOCAP_SUCCESS);
+  EXPECT_GE(hand, 0);
+
+  comocap_retarget retarget = nullptr;
+  ASSERT_EQ(api_->retarget_create(tracker, nullptr, &retarget), COMOCAP_SUCCESS) << api_->tracker_last_error(tracker);
+  ASSERT_EQ(api_->retarget_bind(retarget, avatar, 1), COMOCAP_SUCCESS) << api_->retarget_last_error(retarget);
+  // Track and retarget until the user is calibrated and posed (30 frames of estimates by default).
+  std::vector<comocap_range_measurement> ranges;
+  comocap_result posed = COMOCAP_NOT_READY;
+  double t = 0.0;
+  for (int cycle = 0; cycle < 150 && posed != COMOCAP_SUCCESS; ++cycle) {
+    ASSERT_EQ(api_->sim_scenario_step(scenario, &t), COMOCAP_SUCCESS);
+    uint32_t count = 0;
+    ASSERT_EQ(api_->sim_scenario_get_ranges(scenario, 0, &count, nullptr), COMOCAP_SUCCESS);
+    comocap_range_measurement init = COMOCAP_RANGE_MEASUREMENT_INIT;
+    ranges.assign(count, init);
+    ASSERT_EQ(api_->sim_scenario_get_ranges(scenario, count, &count, ranges.data()), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_push_ranges(tracker, ranges.data(), count), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_advance(tracker, t), COMOCAP_SUCCESS);
+    posed = api_->retarget_update(retarget);
+    ASSERT_GE(posed, 0) << api_->retarget_last_error(retarget);
+  }
+  ASSERT_EQ(posed, COMOCAP_SUCCESS) << "not posed within 150 cycles";
+  // The solved right hand is near A's true right-wrist joint (RightHand), within a few cm.
+  double joints[COMOCAP_BONE_COUNT * 3];
+  ASSERT_EQ(api_->retarget_get_joint_positions(retarget, 1, joints), COMOCAP_SUCCESS);
+  uint32_t joint_count = 0;
+  ASSERT_EQ(api_->sim_scenario_get_joints(scenario, 1, 0, &joint_count, nullptr), COMOCAP_SUCCESS);
+  std::vector<double> xyz(3 * joint_count);
+  ASSERT_EQ(api_->sim_scenario_get_joints(scenario, 1, joint_count, &joint_count, xyz.data()), COMOCAP_SUCCESS);
+  int right_hand = -1;
+  for (uint32_t j = 0; j < joint_count; ++j) {
+    const char* name = api_->sim_scenario_joint_name(scenario, 1, j);
+    if (name && std::string(name) == "RightHand") right_hand = static_cast<int>(j);
+  }
+  ASSERT_GE(right_hand, 0);
+  double sq = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = joints[3 * COMOCAP_BONE_RIGHT_HAND + a] - xyz[3 * right_hand + a];
+    sq += d * d;
+  }
+  EXPECT_LT(std::sqrt(sq), 0.10) << "solved right hand " << std::sqrt(sq) << " m from the true joint";
+  uint32_t nodes = 0;
+  ASSERT_EQ(api_->avatar_get_world_matrices(avatar, 0, &nodes, nullptr), COMOCAP_SUCCESS);
+  EXPECT_GT(nodes, 0u);
+  api_->retarget_destroy(retarget);
+  api_->avatar_destroy(avatar);
+  api_->tracker_destroy(tracker);
+  api_->sim_scenario_destroy(scenario);
 }
 
 TEST_F(Plugin, RefusesAnotherMajorAndClearsTheOutPointer) {

@@ -26,9 +26,12 @@
  * network thread):
  *  - comocap_plugin_get_api and the returned table: any thread, any time while the plugin is
  *    loaded. The table is static storage; do not free it. Do not unload the plugin while any rig,
- *    tracker, inbox or scenario made through it is alive.
+ *    tracker, inbox, scenario, avatar or retarget made through it is alive.
  *  - A simulator scenario (1.1) follows comocap_sim.h: not internally synchronised, one thread at
  *    a time; it may live on another thread than the tracker it feeds.
+ *  - Avatars and retargeting (1.2) follow comocap_avatar.h: a retarget and its avatars are one unit
+ *    whose calls must not overlap, and retarget_update must not overlap calls on its tracker (in an
+ *    engine: all on the main thread, update right after tracker_advance).
  *  - Rigs and trackers are not internally synchronised (comocap.h). Give each tracker one owning
  *    thread - normally the engine's main thread - and make every tracker call there.
  *  - A network thread never touches a tracker. It pushes into the tracker's inbox
@@ -42,6 +45,7 @@
 
 #include <comocap/comocap.h>
 #include <comocap/comocap_sim.h>
+#include <comocap/comocap_avatar.h>
 
 #if defined(_WIN32)
 #  define COMOCAP_PLUGIN_EXPORT __declspec(dllexport)
@@ -61,8 +65,10 @@ extern "C" {
 #define COMOCAP_PLUGIN_API_VERSION_1_0 COMOCAP_MAKE_VERSION(1, 0, 0)
 /** 1.1: 1.0 and every function of comocap_sim.h (the transceiver simulator). */
 #define COMOCAP_PLUGIN_API_VERSION_1_1 COMOCAP_MAKE_VERSION(1, 1, 0)
+/** 1.2: 1.1 and every function of comocap_avatar.h (avatars and retargeting). */
+#define COMOCAP_PLUGIN_API_VERSION_1_2 COMOCAP_MAKE_VERSION(1, 2, 0)
 /** The newest table version this header describes: pass it to comocap_plugin_get_api. */
-#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_1
+#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_2
 
 /** The exported symbol's name, for dlsym / GetProcAddress. */
 #define COMOCAP_PLUGIN_ENTRY_POINT_NAME "comocap_plugin_get_api"
@@ -231,8 +237,36 @@ typedef struct comocap_plugin_api {
   const char* (*sim_scenario_joint_name)(comocap_sim_scenario scenario, uint32_t user_id,
                                          uint32_t index);
 
-  /* ---- 1.2 and later append here: one group per header (comocap_avatar.h, comocap_io.h, ...),
-   *      in the order they are published. ---- */
+  /* ---- 1.2: comocap_avatar.h (contracts there; check COMOCAP_PLUGIN_API_HAS(api, retarget_update)) ---- */
+  comocap_result (*avatar_create)(comocap_avatar* out_avatar);
+  void (*avatar_destroy)(comocap_avatar avatar);
+  const char* (*avatar_last_error)(comocap_avatar avatar);
+  comocap_result (*avatar_load)(comocap_avatar avatar, const comocap_avatar_load_info* info);
+  comocap_result (*avatar_get_nodes)(comocap_avatar avatar, uint32_t capacity, uint32_t* out_count,
+                                     comocap_avatar_node_info* out_nodes);
+  comocap_result (*avatar_get_bone_node)(comocap_avatar avatar, comocap_human_bone bone, int32_t* out_node);
+  comocap_result (*avatar_get_skin_count)(comocap_avatar avatar, uint32_t* out_count);
+  comocap_result (*avatar_get_skin_joints)(comocap_avatar avatar, uint32_t skin, uint32_t capacity,
+                                           uint32_t* out_count, int32_t* out_nodes);
+  comocap_result (*avatar_get_local_transforms)(comocap_avatar avatar, uint32_t capacity, uint32_t* out_count,
+                                                float* out_rotations, float* out_translations);
+  comocap_result (*avatar_get_world_matrices)(comocap_avatar avatar, uint32_t capacity, uint32_t* out_count,
+                                              float* out_matrices);
+  comocap_result (*avatar_get_skinning_matrices)(comocap_avatar avatar, uint32_t skin, uint32_t capacity,
+                                                 uint32_t* out_count, float* out_matrices);
+  comocap_result (*retarget_create)(comocap_tracker tracker, const comocap_retarget_config* config,
+                                    comocap_retarget* out_retarget);
+  void (*retarget_destroy)(comocap_retarget retarget);
+  const char* (*retarget_last_error)(comocap_retarget retarget);
+  comocap_result (*retarget_set_site)(comocap_retarget retarget, uint32_t transceiver_id,
+                                      const comocap_retarget_site* site);
+  comocap_result (*retarget_bind)(comocap_retarget retarget, comocap_avatar avatar, uint32_t user_id);
+  comocap_result (*retarget_update)(comocap_retarget retarget);
+  comocap_result (*retarget_get_joint_positions)(comocap_retarget retarget, uint32_t user_id,
+                                                 double out_positions[COMOCAP_BONE_COUNT * 3]);
+
+  /* ---- 1.3 and later append here: one group per header (comocap_io.h, ...), in the order they
+   *      are published. ---- */
 } comocap_plugin_api;
 
 /** Whether a table covers a member (it was negotiated at a version that has it). */
@@ -247,6 +281,10 @@ typedef struct comocap_plugin_api {
 /** The size of the 1.1 table: 1.0 and the comocap_sim.h group. */
 #define COMOCAP_PLUGIN_API_SIZE_1_1 \
   (offsetof(comocap_plugin_api, sim_scenario_joint_name) + sizeof(void (*)(void)))
+
+/** The size of the 1.2 table: 1.1 and the comocap_avatar.h group. */
+#define COMOCAP_PLUGIN_API_SIZE_1_2 \
+  (offsetof(comocap_plugin_api, retarget_get_joint_positions) + sizeof(void (*)(void)))
 
 /** The entry point's type, for the pointer dlsym returns. */
 typedef comocap_result (*comocap_plugin_get_api_fn)(uint32_t requested_version,
