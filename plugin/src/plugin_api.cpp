@@ -17,6 +17,7 @@ constexpr uint32_t kSizeOfMinor[] = {
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_0),  // 1.0: comocap.h + inbox
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_1),  // 1.1: + comocap_sim.h
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_2),  // 1.2: + comocap_avatar.h
+    static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_3),  // 1.3: + comocap_io.h
 };
 static_assert(sizeof(kSizeOfMinor) / sizeof(kSizeOfMinor[0]) == kMinor + 1,
               "one size per published minor");
@@ -39,6 +40,10 @@ static_assert(offsetof(comocap_plugin_api, avatar_create) == COMOCAP_PLUGIN_API_
               "1.2 appends directly after 1.1");
 static_assert(COMOCAP_PLUGIN_API_SIZE_1_2 == COMOCAP_PLUGIN_API_SIZE_1_1 + 18 * sizeof(void*),
               "1.2 adds the 18 functions of comocap_avatar.h");
+static_assert(offsetof(comocap_plugin_api, source_create) == COMOCAP_PLUGIN_API_SIZE_1_2,
+              "1.3 appends directly after 1.2");
+static_assert(COMOCAP_PLUGIN_API_SIZE_1_3 == COMOCAP_PLUGIN_API_SIZE_1_2 + 22 * sizeof(void*),
+              "1.3 adds the 22 functions of comocap_io.h");
 
 constexpr comocap_plugin_api make_table(uint32_t minor) {
   comocap_plugin_api t{};
@@ -108,10 +113,33 @@ constexpr comocap_plugin_api make_table(uint32_t minor) {
   t.retarget_bind = comocap_retarget_bind;
   t.retarget_update = comocap_retarget_update;
   t.retarget_get_joint_positions = comocap_retarget_get_joint_positions;
+  if (minor < 3) return t;
+  t.source_create = comocap_source_create;
+  t.io_last_create_error = comocap_io_last_create_error;
+  t.source_destroy = comocap_source_destroy;
+  t.source_last_error = comocap_source_last_error;
+  t.source_get_local_port = comocap_source_get_local_port;
+  t.source_attach = comocap_source_attach;
+  t.source_drain = comocap_source_drain;
+  t.source_finish = comocap_source_finish;
+  t.source_wait = comocap_source_wait;
+  t.source_push_datagram = comocap_source_push_datagram;
+  t.source_push_ranges = comocap_source_push_ranges;
+  t.source_get_sender_stats = comocap_source_get_sender_stats;
+  t.source_get_totals = comocap_source_get_totals;
+  t.source_get_rig = comocap_source_get_rig;
+  t.recorder_create = comocap_recorder_create;
+  t.recorder_destroy = comocap_recorder_destroy;
+  t.recorder_last_error = comocap_recorder_last_error;
+  t.recorder_write_ranges = comocap_recorder_write_ranges;
+  t.recorder_flush = comocap_recorder_flush;
+  t.recorder_get_counts = comocap_recorder_get_counts;
+  t.source_set_recorder = comocap_source_set_recorder;
+  t.encode_ranges = comocap_encode_ranges;
   return t;
 }
 
-const comocap_plugin_api kTables[] = {make_table(0), make_table(1), make_table(2)};
+const comocap_plugin_api kTables[] = {make_table(0), make_table(1), make_table(2), make_table(3)};
 static_assert(sizeof(kTables) / sizeof(kTables[0]) == kMinor + 1, "one table per published minor");
 
 }  // namespace

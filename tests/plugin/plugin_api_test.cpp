@@ -4,7 +4,9 @@
 #include <dlfcn.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -108,7 +110,8 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   EXPECT_GE(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
   // Every member after the two header words is a function pointer and none is missing.
   const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
-  EXPECT_EQ(functions, 31u + 13u + 18u);  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h; 1.2: comocap_avatar.h
+  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h; 1.2: comocap_avatar.h; 1.3: comocap_io.h
+  EXPECT_EQ(functions, 31u + 13u + 18u + 22u);
   for (size_t i = 0; i < functions; ++i) {
     void* fn = nullptr;
     std::memcpy(&fn, reinterpret_cast<const char*>(api_) + offsetof(comocap_plugin_api, get_version) + i * sizeof(void*),
@@ -121,11 +124,17 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
 
 TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   const comocap_plugin_api* newer = nullptr;
-  // A host from the future (minor 9) gets what this plugin has: minor 2, and can see it.
+  // A host from the future (minor 9) gets what this plugin has: minor 3, and can see it.
   ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 9, 3), &newer), COMOCAP_SUCCESS);
-  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 2, 0));
-  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_2);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, retarget_get_joint_positions));
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 3, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_3);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, encode_ranges));
+  // A 1.2 host gets the avatars but not the I/O group.
+  const comocap_plugin_api* one_two = nullptr;
+  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_2, &one_two), COMOCAP_SUCCESS);
+  EXPECT_EQ(one_two->struct_size, COMOCAP_PLUGIN_API_SIZE_1_2);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_two, retarget_get_joint_positions));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_two, source_create));
   // A 1.1 host gets the 1.1 prefix: the simulator, not the avatars.
   const comocap_plugin_api* one_one = nullptr;
   ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_1, &one_one), COMOCAP_SUCCESS);
@@ -134,8 +143,8 @@ TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_one, sim_scenario_joint_name));
   EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_one, avatar_create));
   const comocap_plugin_api* patched = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 2, 77), &patched), COMOCAP_SUCCESS);
-  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 2, 0));
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 3, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 3, 0));
 }
 
 TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
@@ -152,7 +161,7 @@ TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
   EXPECT_EQ(std::memcmp(reinterpret_cast<const char*>(old) + 8, reinterpret_cast<const char*>(api_) + 8,
                         COMOCAP_PLUGIN_API_SIZE_1_0 - 8),
             0);
-  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_2);
+  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_3);
   EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_create_bvh));
 }
 
@@ -272,6 +281,112 @@ TEST_F(Plugin, RetargetsTheHandshakeOntoAnAvatarThroughTheTable) {
   api_->retarget_destroy(retarget);
   api_->avatar_destroy(avatar);
   api_->tracker_destroy(tracker);
+  api_->sim_scenario_destroy(scenario);
+}
+
+// The handshake's ranges sent as datagrams of the wire format into a "push:" source that applies
+// them to a tracker (stepped), recorded on the way, all through the table; then read back.
+TEST_F(Plugin, StreamsTheHandshakeThroughASourceAndARecorder) {
+  ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, encode_ranges));
+  const std::string data = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/mocap/cmu/";
+  comocap_sim_scenario scenario = nullptr;
+  char message[512] = "";
+  ASSERT_EQ(api_->sim_scenario_create_bvh((data + "18_01.bvh").c_str(), (data + "19_01.bvh").c_str(), nullptr,
+                                          &scenario, message, sizeof message),
+            COMOCAP_SUCCESS)
+      << message;
+  comocap_rig rig = nullptr;
+  ASSERT_EQ(api_->sim_scenario_create_rig(scenario, &rig), COMOCAP_SUCCESS);
+  comocap_tracker streamed = nullptr, direct = nullptr;
+  ASSERT_EQ(api_->tracker_create(rig, nullptr, &streamed), COMOCAP_SUCCESS);
+  ASSERT_EQ(api_->tracker_create(rig, nullptr, &direct), COMOCAP_SUCCESS);
+  const std::string recording = ::testing::TempDir() + "plugin_handshake.ccrec";
+  comocap_recorder recorder = nullptr;
+  ASSERT_EQ(api_->recorder_create(recording.c_str(), rig, nullptr, &recorder), COMOCAP_SUCCESS)
+      << api_->io_last_create_error();
+  api_->rig_destroy(rig);
+
+  comocap_source source = nullptr;
+  EXPECT_LT(api_->source_create("gopher://nowhere", nullptr, &source), 0);
+  EXPECT_STRNE(api_->io_last_create_error(), "");
+  ASSERT_EQ(api_->source_create("push:", nullptr, &source), COMOCAP_SUCCESS) << api_->io_last_create_error();
+  ASSERT_EQ(api_->source_attach(source, streamed), COMOCAP_SUCCESS) << api_->source_last_error(source);
+  ASSERT_EQ(api_->source_set_recorder(source, recorder), COMOCAP_SUCCESS) << api_->source_last_error(source);
+
+  const int cycles = 60;
+  std::vector<comocap_range_measurement> ranges;
+  std::vector<unsigned char> datagram(65536);
+  uint64_t sent = 0, applied_total = 0;
+  double t = 0.0;
+  for (int cycle = 1; cycle <= cycles; ++cycle) {
+    ASSERT_EQ(api_->sim_scenario_step(scenario, &t), COMOCAP_SUCCESS);
+    uint32_t count = 0;
+    ASSERT_EQ(api_->sim_scenario_get_ranges(scenario, 0, &count, nullptr), COMOCAP_SUCCESS);
+    comocap_range_measurement init = COMOCAP_RANGE_MEASUREMENT_INIT;
+    ranges.assign(count, init);
+    ASSERT_EQ(api_->sim_scenario_get_ranges(scenario, count, &count, ranges.data()), COMOCAP_SUCCESS);
+    size_t size = 0;
+    ASSERT_EQ(api_->encode_ranges(1, static_cast<uint32_t>(cycle), ranges.data(), count, datagram.data(),
+                                  datagram.size(), &size),
+              COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->source_push_datagram(source, datagram.data(), size), COMOCAP_SUCCESS)
+        << api_->source_last_error(source);
+    sent += count;
+    uint32_t applied = 0;
+    ASSERT_GE(api_->source_drain(source, 0, &applied), 0) << api_->source_last_error(source);
+    applied_total += applied;
+    ASSERT_EQ(api_->tracker_push_ranges(direct, ranges.data(), count), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_advance(direct, t), COMOCAP_SUCCESS);
+  }
+  uint32_t applied = 0;
+  ASSERT_GE(api_->source_finish(source, &applied), 0) << api_->source_last_error(source);
+  applied_total += applied;
+  EXPECT_EQ(applied_total, sent);
+  comocap_source_totals totals = COMOCAP_SOURCE_TOTALS_INIT;
+  ASSERT_EQ(api_->source_get_totals(source, &totals), COMOCAP_SUCCESS);
+  EXPECT_EQ(totals.datagrams, static_cast<uint64_t>(cycles));
+  EXPECT_EQ(totals.all.applied, sent);
+  EXPECT_EQ(totals.all.malformed, 0u);
+  // A corrupted datagram is refused and counted, and changes nothing else.
+  datagram[datagram.size() / 2] ^= 0xFF;
+  EXPECT_LT(api_->source_push_datagram(source, datagram.data(), 8), 0);
+  // The streamed tracker reached the last cycle and agrees with feeding the ranges directly.
+  EXPECT_DOUBLE_EQ(api_->tracker_time(streamed), t);
+  double worst = 0.0;
+  for (uint32_t id : {100u, 108u, 200u, 208u}) {
+    comocap_transceiver_state a = COMOCAP_TRANSCEIVER_STATE_INIT, b = COMOCAP_TRANSCEIVER_STATE_INIT;
+    ASSERT_EQ(api_->tracker_get_state(streamed, id, &a), COMOCAP_SUCCESS);
+    ASSERT_EQ(api_->tracker_get_state(direct, id, &b), COMOCAP_SUCCESS);
+    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::fabs(a.position[k] - b.position[k]));
+  }
+  EXPECT_LT(worst, 1e-6) << "streamed vs direct estimates differ by " << worst << " m";
+  std::printf("streamed vs direct: %llu ranges in %d datagrams, largest position difference %g m\n",
+              static_cast<unsigned long long>(sent), cycles, worst);
+
+  ASSERT_EQ(api_->source_set_recorder(source, nullptr), COMOCAP_SUCCESS);
+  uint64_t records = 0;
+  ASSERT_EQ(api_->recorder_flush(recorder), COMOCAP_SUCCESS) << api_->recorder_last_error(recorder);
+  ASSERT_EQ(api_->recorder_get_counts(recorder, nullptr, &records), COMOCAP_SUCCESS);
+  EXPECT_EQ(records, sent);
+  api_->source_destroy(source);
+  api_->recorder_destroy(recorder);
+
+  // The recording opens as a file source with the scenario's rig.
+  comocap_source file = nullptr;
+  ASSERT_EQ(api_->source_create(("file://" + recording).c_str(), nullptr, &file), COMOCAP_SUCCESS)
+      << api_->io_last_create_error();
+  comocap_rig replayed = nullptr;
+  ASSERT_EQ(api_->rig_create(&replayed), COMOCAP_SUCCESS);
+  ASSERT_EQ(api_->source_get_rig(file, replayed), COMOCAP_SUCCESS) << api_->source_last_error(file);
+  uint32_t users = 0, body = 0, env = 0;
+  ASSERT_EQ(api_->rig_get_counts(replayed, &users, &body, &env), COMOCAP_SUCCESS);
+  EXPECT_EQ(users, 2u);
+  EXPECT_EQ(body, 26u);
+  EXPECT_EQ(env, 4u);
+  api_->rig_destroy(replayed);
+  api_->source_destroy(file);
+  api_->tracker_destroy(streamed);
+  api_->tracker_destroy(direct);
   api_->sim_scenario_destroy(scenario);
 }
 

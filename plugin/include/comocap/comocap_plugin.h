@@ -26,12 +26,14 @@
  * network thread):
  *  - comocap_plugin_get_api and the returned table: any thread, any time while the plugin is
  *    loaded. The table is static storage; do not free it. Do not unload the plugin while any rig,
- *    tracker, inbox, scenario, avatar or retarget made through it is alive.
+ *    tracker, inbox, scenario, avatar, retarget, source or recorder made through it is alive.
  *  - A simulator scenario (1.1) follows comocap_sim.h: not internally synchronised, one thread at
  *    a time; it may live on another thread than the tracker it feeds.
  *  - Avatars and retargeting (1.2) follow comocap_avatar.h: a retarget and its avatars are one unit
  *    whose calls must not overlap, and retarget_update must not overlap calls on its tracker (in an
  *    engine: all on the main thread, update right after tracker_advance).
+ *  - Sources and recorders (1.3) follow comocap_io.h: a source's push_* and wait calls may come
+ *    from any thread; attach, drain, finish and the recorder from the tracker's owning thread.
  *  - Rigs and trackers are not internally synchronised (comocap.h). Give each tracker one owning
  *    thread - normally the engine's main thread - and make every tracker call there.
  *  - A network thread never touches a tracker. It pushes into the tracker's inbox
@@ -46,6 +48,7 @@
 #include <comocap/comocap.h>
 #include <comocap/comocap_sim.h>
 #include <comocap/comocap_avatar.h>
+#include <comocap/comocap_io.h>
 
 #if defined(_WIN32)
 #  define COMOCAP_PLUGIN_EXPORT __declspec(dllexport)
@@ -67,8 +70,10 @@ extern "C" {
 #define COMOCAP_PLUGIN_API_VERSION_1_1 COMOCAP_MAKE_VERSION(1, 1, 0)
 /** 1.2: 1.1 and every function of comocap_avatar.h (avatars and retargeting). */
 #define COMOCAP_PLUGIN_API_VERSION_1_2 COMOCAP_MAKE_VERSION(1, 2, 0)
+/** 1.3: 1.2 and every function of comocap_io.h (sources, recorders, the wire format). */
+#define COMOCAP_PLUGIN_API_VERSION_1_3 COMOCAP_MAKE_VERSION(1, 3, 0)
 /** The newest table version this header describes: pass it to comocap_plugin_get_api. */
-#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_2
+#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_3
 
 /** The exported symbol's name, for dlsym / GetProcAddress. */
 #define COMOCAP_PLUGIN_ENTRY_POINT_NAME "comocap_plugin_get_api"
@@ -265,8 +270,37 @@ typedef struct comocap_plugin_api {
   comocap_result (*retarget_get_joint_positions)(comocap_retarget retarget, uint32_t user_id,
                                                  double out_positions[COMOCAP_BONE_COUNT * 3]);
 
-  /* ---- 1.3 and later append here: one group per header (comocap_io.h, ...), in the order they
-   *      are published. ---- */
+  /* ---- 1.3: comocap_io.h (contracts and threads there; check COMOCAP_PLUGIN_API_HAS(api, encode_ranges)) ---- */
+  comocap_result (*source_create)(const char* url, const comocap_source_config* config,
+                                  comocap_source* out_source);
+  const char* (*io_last_create_error)(void);
+  void (*source_destroy)(comocap_source source);
+  const char* (*source_last_error)(comocap_source source);
+  comocap_result (*source_get_local_port)(comocap_source source, uint16_t* out_port);
+  comocap_result (*source_attach)(comocap_source source, comocap_tracker tracker);
+  comocap_result (*source_drain)(comocap_source source, uint32_t max_records, uint32_t* out_applied);
+  comocap_result (*source_finish)(comocap_source source, uint32_t* out_applied);
+  comocap_result (*source_wait)(comocap_source source, double timeout_s, int32_t* out_ready);
+  comocap_result (*source_push_datagram)(comocap_source source, const void* data, size_t size);
+  comocap_result (*source_push_ranges)(comocap_source source, uint32_t sender, uint32_t sequence,
+                                       const comocap_range_measurement* ranges, uint32_t count);
+  comocap_result (*source_get_sender_stats)(comocap_source source, uint32_t capacity, uint32_t* out_count,
+                                            comocap_sender_stats* out_stats);
+  comocap_result (*source_get_totals)(comocap_source source, comocap_source_totals* out_totals);
+  comocap_result (*source_get_rig)(comocap_source source, comocap_rig rig);
+  comocap_result (*recorder_create)(const char* path, comocap_rig rig, const comocap_recorder_config* config,
+                                    comocap_recorder* out_recorder);
+  void (*recorder_destroy)(comocap_recorder recorder);
+  const char* (*recorder_last_error)(comocap_recorder recorder);
+  comocap_result (*recorder_write_ranges)(comocap_recorder recorder, const comocap_range_measurement* ranges,
+                                          uint32_t count);
+  comocap_result (*recorder_flush)(comocap_recorder recorder);
+  comocap_result (*recorder_get_counts)(comocap_recorder recorder, uint64_t* out_chunks, uint64_t* out_records);
+  comocap_result (*source_set_recorder)(comocap_source source, comocap_recorder recorder);
+  comocap_result (*encode_ranges)(uint32_t sender, uint32_t sequence, const comocap_range_measurement* ranges,
+                                  uint32_t count, void* buffer, size_t capacity, size_t* out_size);
+
+  /* ---- 1.4 and later append here: one group per header, in the order they are published. ---- */
 } comocap_plugin_api;
 
 /** Whether a table covers a member (it was negotiated at a version that has it). */
@@ -285,6 +319,10 @@ typedef struct comocap_plugin_api {
 /** The size of the 1.2 table: 1.1 and the comocap_avatar.h group. */
 #define COMOCAP_PLUGIN_API_SIZE_1_2 \
   (offsetof(comocap_plugin_api, retarget_get_joint_positions) + sizeof(void (*)(void)))
+
+/** The size of the 1.3 table: 1.2 and the comocap_io.h group. */
+#define COMOCAP_PLUGIN_API_SIZE_1_3 \
+  (offsetof(comocap_plugin_api, encode_ranges) + sizeof(void (*)(void)))
 
 /** The entry point's type, for the pointer dlsym returns. */
 typedef comocap_result (*comocap_plugin_get_api_fn)(uint32_t requested_version,

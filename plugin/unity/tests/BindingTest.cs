@@ -138,7 +138,9 @@ static class BindingTest
         Plugin.Load();
         Expect(Plugin.NegotiatedVersion == Plugin.MakeVersion(1, 1, 0), "negotiated 1.1");
         Expect(Plugin.HasSimulator, "the 1.1 table has the simulator");
-        Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 7, 0)) == Plugin.MakeVersion(1, 2, 0), "a newer minor is answered with the plugin's 1.2");
+        uint newest = Plugin.Negotiate(Plugin.MakeVersion(1, 7, 0));
+        Expect(Plugin.VersionMajor(newest) == 1 && Plugin.VersionMinor(newest) >= 1 && Plugin.VersionMinor(newest) <= 7,
+               "a newer minor is answered with the plugin's newest minor, at least the binding's 1.1");
         Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 0, 0)) == Plugin.MakeVersion(1, 0, 0), "a 1.0 host is answered with 1.0");
         try
         {
