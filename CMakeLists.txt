@@ -174,3 +174,22 @@ install(FILES ${CMAKE_BINARY_DIR}/comocapConfig.cmake ${CMAKE_BINARY_DIR}/comoca
 file(RELATIVE_PATH COMOCAP_PC_UP /root/${CMAKE_INSTALL_LIBDIR}/pkgconfig /root)
 configure_file(cmake/comocap.pc.in ${CMAKE_BINARY_DIR}/comocap.pc @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/comocap.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+# ---- the public rendering API: libcomocap_render.so (comocap_render.h) -----------------------
+# A shared library of its own, so that a program that only tracks never loads GL or GLFW. It
+# links libcomocap for the avatar handles it draws (one copy of tracker, retarget and avatar
+# state) and the static renderer internals, hidden by its exports map (comocap_render_* only).
+if(TARGET comocap_render)
+  add_library(comocap_render_shared SHARED ${CMAKE_SOURCE_DIR}/sdk/src/render_api/api_render.cpp)
+  add_library(comocap::render ALIAS comocap_render_shared)
+  set_target_properties(comocap_render_shared PROPERTIES OUTPUT_NAME comocap_render
+    VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+  target_link_libraries(comocap_render_shared PUBLIC comocap PRIVATE comocap_render comocap_warnings)
+  target_link_options(comocap_render_shared PRIVATE
+    -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/render_api/render_exports.map -Wl,--no-undefined)
+  set_property(TARGET comocap_render_shared APPEND PROPERTY LINK_DEPENDS
+    ${CMAKE_SOURCE_DIR}/sdk/src/render_api/render_exports.map)
+  if(TARGET test_api_render)
+    target_link_libraries(test_api_render PRIVATE comocap_render_shared)
+  endif()
+endif()

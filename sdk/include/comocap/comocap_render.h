@@ -1,0 +1,152 @@
+/*
+ * comocap_render.h - headless (OSMesa) or windowed (GLFW) rendering of posed avatars and the
+ * tracking overlays, for samples and regression images. Library: libcomocap_render (links
+ * libcomocap). See docs/renderer.md.
+ *
+ * All conventions of comocap.h hold. Positions are in the room frame (metres, Y up); images are
+ * RGBA8, top row first. An avatar is drawn in the pose its comocap_avatar handle holds
+ * (comocap_avatar.h: the retargeter's latest pose, or the rest pose).
+ *
+ * Threads: a renderer owns an OpenGL context; create it and make every call on it from one
+ * thread. The avatars it draws must not be updated (comocap_retarget_update) during
+ * comocap_renderer_draw().
+ */
+#ifndef COMOCAP_RENDER_H_
+#define COMOCAP_RENDER_H_
+
+#include "comocap/comocap.h"
+#include "comocap/comocap_avatar.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define COMOCAP_TYPE_RENDERER_CREATE_INFO ((comocap_structure_type)400)
+#define COMOCAP_TYPE_RENDER_AVATAR_INFO ((comocap_structure_type)401)
+#define COMOCAP_TYPE_RENDER_FRAME_INFO ((comocap_structure_type)402)
+
+/** A renderer with its own GL context and framebuffer. */
+typedef struct comocap_renderer_T* comocap_renderer;
+
+typedef enum comocap_render_target {
+  COMOCAP_RENDER_OFFSCREEN = 0, /**< OSMesa, no display needed */
+  COMOCAP_RENDER_WINDOW = 1,    /**< a GLFW window (needs a display) */
+  COMOCAP_RENDER_TARGET_MAX_ENUM = 0x7FFFFFFF
+} comocap_render_target;
+
+typedef struct comocap_renderer_create_info {
+  comocap_structure_type type;  /**< COMOCAP_TYPE_RENDERER_CREATE_INFO */
+  const void* next;
+  comocap_render_target target;
+  int32_t width, height;        /**< framebuffer pixels, 1..8192 */
+  const char* title;            /**< window title; NULL = "comocap" */
+  const char* shader_dir;       /**< NULL = the shaders of the build tree */
+  uint32_t max_markers;         /**< overlay transceivers per frame */
+  uint32_t max_links;           /**< overlay measurement links per frame */
+} comocap_renderer_create_info;
+#define COMOCAP_RENDERER_CREATE_INFO_INIT \
+  {COMOCAP_TYPE_RENDERER_CREATE_INFO, NULL, COMOCAP_RENDER_OFFSCREEN, 512, 512, NULL, NULL, 1024u, 8192u}
+
+/** Creates a renderer. Any thread (which then owns it). On failure *out_renderer is NULL and, if
+ *  error_message is not NULL, the reason is written there (truncated to error_capacity).
+ *  Errors: INVALID_ARGUMENT (a size outside 1..8192, zero capacities), STRUCTURE_TYPE,
+ *  GL_CONTEXT (no OSMesa / no display / no GL 3.3 core), SHADER, FILE_IO (shaders missing). */
+COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create_info* info,
+                                                   comocap_renderer* out_renderer,
+                                                   char* error_message, size_t error_capacity);
+/** Destroys it and its context; NULL is a no-op. */
+COMOCAP_API void comocap_renderer_destroy(comocap_renderer renderer);
+/** The last error's message, owned by the renderer, valid until its next call. */
+COMOCAP_API const char* comocap_renderer_last_error(comocap_renderer renderer);
+
+typedef struct comocap_render_avatar_info {
+  comocap_structure_type type;  /**< COMOCAP_TYPE_RENDER_AVATAR_INFO */
+  const void* next;
+  comocap_avatar avatar;        /**< loaded; must outlive the renderer; its pose is drawn */
+  /** The file the avatar was loaded from: the renderer reads the meshes and textures from it
+   *  (comocap_avatar.h does not expose them). Its nodes and skins must match the avatar's. */
+  const char* path;
+  float tint[4];                /**< RGBA multiplier; {1,1,1,1} = the file's colours */
+} comocap_render_avatar_info;
+#define COMOCAP_RENDER_AVATAR_INFO_INIT {COMOCAP_TYPE_RENDER_AVATAR_INFO, NULL, NULL, NULL, {1, 1, 1, 1}}
+
+/** Uploads an avatar; *out_index is its place in comocap_render_frame_info::visible. Errors:
+ *  INVALID_ARGUMENT (avatar not loaded, or the file's nodes/skins differ from it), FILE_IO,
+ *  AVATAR_LOAD, IMAGE (a bad texture). Nothing is kept on failure. */
+COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer renderer, const comocap_render_avatar_info* info,
+                                                       uint32_t* out_index);
+
+typedef enum comocap_render_camera {
+  COMOCAP_RENDER_CAMERA_FRONT = 0,   /**< from +Z towards focus */
+  COMOCAP_RENDER_CAMERA_SIDE = 1,    /**< from +X */
+  COMOCAP_RENDER_CAMERA_TOP = 2,     /**< from above */
+  COMOCAP_RENDER_CAMERA_CONTACT = 3, /**< close up on focus, from `across` and a little above */
+  COMOCAP_RENDER_CAMERA_MAX_ENUM = 0x7FFFFFFF
+} comocap_render_camera;
+
+/** An overlay transceiver: a sphere, and its 3-sigma ellipsoid when covariance is not zero. */
+typedef struct comocap_render_marker {
+  float position[3];
+  float covariance[9];  /**< m^2, row-major; all zero: no ellipsoid */
+  uint32_t user;        /**< index colouring body transceivers per user */
+  int32_t environment;  /**< non-zero: a room-fixed transceiver, drawn grey */
+} comocap_render_marker;
+
+/** An overlay measurement link. kind: 0 environment, 1 intra-user, 2 inter-user. */
+typedef struct comocap_render_link {
+  float from[3], to[3];
+  uint32_t kind;
+} comocap_render_link;
+
+typedef struct comocap_render_frame_info {
+  comocap_structure_type type;  /**< COMOCAP_TYPE_RENDER_FRAME_INFO */
+  const void* next;
+  comocap_render_camera camera;
+  float focus[3];               /**< what the camera looks at (m) */
+  float extent;                 /**< m that must fit in the vertical field of view */
+  float across[3];              /**< CONTACT: horizontal view direction; ignored otherwise */
+  /** Per added avatar (in add order): draw it when non-zero. NULL: draw all. */
+  const uint8_t* visible;
+  uint32_t visible_count;
+  const comocap_render_marker* markers;
+  uint32_t marker_count;
+  const comocap_render_link* links;
+  uint32_t link_count;
+  int32_t floor;                /**< non-zero: draw the floor grid */
+} comocap_render_frame_info;
+#define COMOCAP_RENDER_FRAME_INFO_INIT                                                              \
+  {COMOCAP_TYPE_RENDER_FRAME_INFO, NULL, COMOCAP_RENDER_CAMERA_FRONT, {0, 0.9f, 0}, 2.2f, {0, 0, 1}, \
+   NULL, 0u, NULL, 0u, NULL, 0u, 1}
+
+/** Draws one frame of every visible avatar in its current pose. No allocation.
+ *  Errors: STRUCTURE_TYPE, INVALID_ARGUMENT (counts above the capacities, visible_count not the
+ *  avatar count, a bad link kind, camera), NOT_FINITE (a NaN in a pose or overlay); nothing is
+ *  drawn then. */
+COMOCAP_API comocap_result comocap_renderer_draw(comocap_renderer renderer, const comocap_render_frame_info* frame);
+/** Copies the last frame out: width * height * 4 bytes, top row first. Two-call idiom on bytes
+ *  (capacity in bytes; out_pixels NULL asks for the size). */
+COMOCAP_API comocap_result comocap_renderer_read_pixels(comocap_renderer renderer, uint32_t capacity,
+                                                        uint32_t* out_size, uint8_t* out_pixels);
+/** Writes RGBA8 pixels (e.g. from read_pixels, or several frames laid side by side) as a PNG.
+ *  Any thread; no renderer needed. Errors: INVALID_ARGUMENT (NULL, sizes outside 1..16384),
+ *  IMAGE (cannot be written; the message, if error_message is not NULL, names the file). */
+COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t width, int32_t height,
+                                                    const uint8_t* rgba, char* error_message,
+                                                    size_t error_capacity);
+
+/* Window targets only (CALL_ORDER on an off-screen renderer). */
+/** Shows the last frame scaled to the window, swaps and polls events. */
+COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer renderer);
+/** Non-zero once the user asked to close the window. */
+COMOCAP_API int32_t comocap_renderer_should_close(comocap_renderer renderer);
+/** Keys pressed since the last call, oldest first (GLFW key codes: 32 space, 262 right arrow,
+ *  letters as upper-case ASCII; 256 escape). Two-call idiom is not used: at most capacity keys are
+ *  returned and the rest stay queued. */
+COMOCAP_API comocap_result comocap_renderer_poll_keys(comocap_renderer renderer, uint32_t capacity,
+                                                      uint32_t* out_count, int32_t* out_keys);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* COMOCAP_RENDER_H_ */

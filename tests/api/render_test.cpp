@@ -1,0 +1,131 @@
+// comocap_render.h through the public header only: an avatar drawn off-screen, bad input refused.
+#include "comocap/comocap_render.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace {
+
+const std::string kAvatar = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/avatars/human-male.glb";
+
+struct Fixture : ::testing::Test {
+  comocap_avatar avatar = nullptr;
+  comocap_renderer renderer = nullptr;
+  char error[512] = {0};
+  void SetUp() override {
+    ASSERT_EQ(comocap_avatar_create(&avatar), COMOCAP_SUCCESS);
+    comocap_avatar_load_info li = COMOCAP_AVATAR_LOAD_INFO_INIT;
+    li.path = kAvatar.c_str();
+    ASSERT_EQ(comocap_avatar_load(avatar, &li), COMOCAP_SUCCESS) << comocap_avatar_last_error(avatar);
+  }
+  void TearDown() override {
+    comocap_renderer_destroy(renderer);
+    comocap_avatar_destroy(avatar);
+  }
+  comocap_result create(int w, int h) {
+    comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+    ci.width = w, ci.height = h;
+    return comocap_renderer_create(&ci, &renderer, error, sizeof(error));
+  }
+};
+
+// Pixels that differ from the top-left one (the background).
+size_t non_background(const std::vector<uint8_t>& px) {
+  size_t n = 0;
+  for (size_t i = 4; i + 3 < px.size(); i += 4)
+    if (px[i] != px[0] || px[i + 1] != px[1] || px[i + 2] != px[2]) ++n;
+  return n;
+}
+
+TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {
+  ASSERT_EQ(create(128, 96), COMOCAP_SUCCESS) << error;
+  comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
+  ai.avatar = avatar, ai.path = kAvatar.c_str();
+  uint32_t index = 99;
+  ASSERT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_SUCCESS) << comocap_renderer_last_error(renderer);
+  EXPECT_EQ(index, 0u);
+  uint32_t size = 0;
+  ASSERT_EQ(comocap_renderer_read_pixels(renderer, 0, &size, nullptr), COMOCAP_SUCCESS);
+  ASSERT_EQ(size, 128u * 96u * 4u);
+  std::vector<uint8_t> px(size);
+  EXPECT_EQ(comocap_renderer_read_pixels(renderer, size, &size, px.data()), COMOCAP_ERROR_CALL_ORDER);  // nothing drawn
+
+  // Without the floor and hidden: background only. Shown: the avatar covers a good part of the frame.
+  comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
+  fi.floor = 0;
+  const uint8_t hidden = 0, shown = 1;
+  fi.visible = &hidden, fi.visible_count = 1;
+  ASSERT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_SUCCESS) << comocap_renderer_last_error(renderer);
+  ASSERT_EQ(comocap_renderer_read_pixels(renderer, size, &size, px.data()), COMOCAP_SUCCESS);
+  EXPECT_EQ(non_background(px), 0u);
+  fi.visible = &shown;
+  ASSERT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_SUCCESS) << comocap_renderer_last_error(renderer);
+  ASSERT_EQ(comocap_renderer_read_pixels(renderer, size, &size, px.data()), COMOCAP_SUCCESS);
+  EXPECT_GT(non_background(px), 128u * 96u / 50);
+
+  // A transceiver overlay adds pixels.
+  comocap_render_marker m = {{0.3f, 1.0f, 0.2f}, {0}, 0u, 0};
+  fi.markers = &m, fi.marker_count = 1;
+  const size_t before = non_background(px);
+  ASSERT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_SUCCESS) << comocap_renderer_last_error(renderer);
+  ASSERT_EQ(comocap_renderer_read_pixels(renderer, size, &size, px.data()), COMOCAP_SUCCESS);
+  EXPECT_GT(non_background(px), before);
+
+  std::vector<uint8_t> small(10);
+  EXPECT_EQ(comocap_renderer_read_pixels(renderer, 10, &size, small.data()), COMOCAP_ERROR_SIZE_INSUFFICIENT);
+
+  const std::string png = std::string(COMOCAP_BINARY_DIR) + "/render_api_test.png";
+  EXPECT_EQ(comocap_render_write_png(png.c_str(), 128, 96, px.data(), error, sizeof(error)), COMOCAP_SUCCESS) << error;
+  FILE* f = std::fopen(png.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  unsigned char magic[4] = {0};
+  EXPECT_EQ(std::fread(magic, 1, 4, f), 4u);
+  std::fclose(f);
+  EXPECT_EQ(magic[1], 'P');
+}
+
+TEST_F(Fixture, BadSizesAreRefused) {
+  EXPECT_EQ(create(0, 64), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(renderer, nullptr);
+  EXPECT_NE(std::string(error).find("outside 1..8192"), std::string::npos) << error;
+  EXPECT_EQ(create(64, 9000), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(create(-5, 64), COMOCAP_ERROR_INVALID_ARGUMENT);
+  comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+  ci.type = COMOCAP_TYPE_RENDER_FRAME_INFO;
+  EXPECT_EQ(comocap_renderer_create(&ci, &renderer, error, sizeof(error)), COMOCAP_ERROR_STRUCTURE_TYPE);
+  uint8_t px[4] = {0, 0, 0, 255};
+  EXPECT_EQ(comocap_render_write_png("/tmp/x.png", 0, 1, px, error, sizeof(error)), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(comocap_render_write_png("/no/such/dir/x.png", 1, 1, px, error, sizeof(error)), COMOCAP_ERROR_IMAGE);
+  EXPECT_NE(std::string(error).find("/no/such/dir/x.png"), std::string::npos) << error;
+}
+
+TEST_F(Fixture, BadAvatarsAndFramesChangeNothing) {
+  ASSERT_EQ(create(64, 64), COMOCAP_SUCCESS) << error;
+  comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
+  ai.avatar = avatar;
+  const std::string other = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/avatars/cryptovoxels_vrm0.vrm";
+  ai.path = other.c_str();  // not the file the avatar came from
+  uint32_t index = 0;
+  EXPECT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(comocap_renderer_last_error(renderer)).find("nodes"), std::string::npos);
+  ai.path = "/no/such/avatar.glb";
+  EXPECT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_ERROR_FILE_IO);
+  comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
+  const uint8_t shown = 1;
+  fi.visible = &shown, fi.visible_count = 1;  // no avatar was added
+  EXPECT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_ERROR_INVALID_ARGUMENT);
+  fi.visible = nullptr, fi.visible_count = 0;
+  comocap_render_link link = {{0, 0, 0}, {1, 1, 1}, 7u};
+  fi.links = &link, fi.link_count = 1;
+  EXPECT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_ERROR_INVALID_ARGUMENT);
+  fi.link_count = 0;
+  fi.extent = -1.0f;
+  EXPECT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_ERROR_NOT_FINITE);
+  EXPECT_EQ(comocap_renderer_present(renderer), COMOCAP_ERROR_CALL_ORDER);
+  EXPECT_EQ(comocap_renderer_draw(nullptr, &fi), COMOCAP_ERROR_HANDLE_INVALID);
+}
+
+}  // namespace
