@@ -202,7 +202,7 @@ int main(int argc, char** argv) {
   comocap_renderer renderer = NULL;
   comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
   pipeline pipes[3];
-  int n_pipes, n_draw, shown = 0, wrist_a, wrist_b, sheet_cells = 0, drawn = 0, per_user;
+  int n_pipes, n_draw, shown = 0, wrist_a, wrist_b, drawn = 0, per_user;
   static comocap_range_measurement ranges[MAX_RANGES];
   static comocap_sim_truth truth[MAX_BODY];
   static float scratch[16 * 1024];
@@ -302,16 +302,16 @@ int main(int argc, char** argv) {
       } else {
         snprintf(path, sizeof(path), "%s/frame_%05d.png", out, f);
         if (comocap_render_write_png(path, w * n_draw, h, composed, err, sizeof(err)) != COMOCAP_SUCCESS) return fail("png", err);
-        /* Contact sheet: a 4x4 grid of every frame shrunk 4x (the last 16 drawn, by position). */
+        /* Contact sheet: a 4x4 grid of frames shrunk 4x, spread evenly over A:B (each cell keeps
+         * the last frame of its sixteenth of the range). */
         {
-          const int cw = w / 4, chh = h / 4, cell = sheet_cells % SHEET_CELLS;
+          const int cw = w / 4, chh = h / 4, cell = (int)((long)(f - first) * SHEET_CELLS / (last - first + 1));
           const int ox = (cell % 4) * cw * n_draw, oy = (cell / 4) * chh;
           int x, y;
           for (y = 0; y < chh; ++y)
             for (x = 0; x < cw * n_draw; ++x)
               memcpy(sheet + (((size_t)(oy + y) * w * n_draw) + ox + x) * 4,
                      composed + (((size_t)y * 4) * w * n_draw + (size_t)x * 4) * 4, 4);
-          ++sheet_cells;
         }
       }
     }
