@@ -1,5 +1,6 @@
-/*
- * comocap_plugin.h - the engine plugin: one exported entry point returning a versioned table of
+/**
+ * @file comocap_plugin.h
+ * The engine plugin: one exported entry point returning a versioned table of
  * function pointers over the C API of comocap.h, plus a thread-safe inbox that a network thread
  * may feed while the engine's main thread advances and reads the tracker.
  *
@@ -43,6 +44,7 @@
 #if defined(_WIN32)
 #  define COMOCAP_PLUGIN_EXPORT __declspec(dllexport)
 #else
+/** Marks the plugin's one exported symbol. */
 #  define COMOCAP_PLUGIN_EXPORT __attribute__((visibility("default")))
 #endif
 
@@ -69,22 +71,27 @@ extern "C" {
 /** An inbox bound to one tracker. */
 typedef struct comocap_plugin_inbox_T* comocap_plugin_inbox;
 
+/** The type tag of comocap_plugin_inbox_config. */
 #define COMOCAP_TYPE_PLUGIN_INBOX_CONFIG ((comocap_structure_type)500)
+/** The type tag of comocap_plugin_inbox_stats. */
 #define COMOCAP_TYPE_PLUGIN_INBOX_STATS ((comocap_structure_type)501)
 
+/** Options of a plugin inbox (comocap_plugin_api::inbox_create). */
 typedef struct comocap_plugin_inbox_config {
   comocap_structure_type type; /**< COMOCAP_TYPE_PLUGIN_INBOX_CONFIG */
-  const void* next;
+  const void* next; /**< extension chain: NULL (no extension is defined yet) */
   /** Ranges the inbox holds between two drains; in [1, 16777216]. Size it for the frames the owner
    *  may miss (a 429-range-per-frame rig at 120 Hz and a 90 Hz engine: a few thousand), and no
    *  larger than the tracker's max_pending so that a full drain fits the tracker's queue. */
   uint32_t capacity;
 } comocap_plugin_inbox_config;
+/** Initialises a comocap_plugin_inbox_config: its type tag, next = NULL and the defaults. */
 #define COMOCAP_PLUGIN_INBOX_CONFIG_INIT {COMOCAP_TYPE_PLUGIN_INBOX_CONFIG, NULL, 8192u}
 
+/** Counters of a plugin inbox (comocap_plugin_api::inbox_get_stats). */
 typedef struct comocap_plugin_inbox_stats {
   comocap_structure_type type; /**< COMOCAP_TYPE_PLUGIN_INBOX_STATS */
-  void* next;
+  void* next;                 /**< extension chain: NULL (no extension is defined yet) */
   uint64_t pushed;            /**< ranges accepted by push since creation */
   uint64_t dropped;           /**< ranges push refused as the inbox was full (perhaps retried) */
   uint64_t dropped_batches;   /**< push calls refused because the inbox was full */
@@ -92,9 +99,10 @@ typedef struct comocap_plugin_inbox_stats {
   uint64_t refused;           /**< ranges the tracker refused at drain (invalid, late, its queue full) */
   comocap_result last_refusal;/**< the code of the latest tracker refusal, COMOCAP_SUCCESS if none */
   uint32_t queued;            /**< ranges waiting for the next drain */
-  uint32_t capacity;
+  uint32_t capacity;          /**< the most ranges the inbox holds (its config's capacity) */
   uint32_t high_water;        /**< the most ranges ever waiting at once */
 } comocap_plugin_inbox_stats;
+/** Initialises a comocap_plugin_inbox_stats: its type tag, next = NULL and the defaults. */
 #define COMOCAP_PLUGIN_INBOX_STATS_INIT \
   {COMOCAP_TYPE_PLUGIN_INBOX_STATS, NULL, 0u, 0u, 0u, 0u, 0u, COMOCAP_SUCCESS, 0u, 0u, 0u}
 
@@ -140,6 +148,7 @@ typedef struct comocap_plugin_inbox_stats {
  * The table
  * ------------------------------------------------------------------------------------------- */
 
+/** The versioned table of functions that comocap_plugin_get_api returns. */
 typedef struct comocap_plugin_api {
   /** Bytes of this table that the plugin filled for the negotiated version. Never less than the
    *  1.0 table. Check with COMOCAP_PLUGIN_API_HAS before calling a member newer than 1.0. */
@@ -147,12 +156,19 @@ typedef struct comocap_plugin_api {
   /** The negotiated version: the requested major, min(requested minor, the plugin's minor). */
   uint32_t version;
 
-  /* ---- 1.0: comocap.h, versions and results ---- */
+  /** @name 1.0: comocap.h, versions and results */
+  /** @{ */
+  /** The comocap.h function of the same name with the comocap_ prefix (comocap_get_version,
+   *  comocap_get_version_string, comocap_result_to_string): same arguments, results, contract. */
   uint32_t (*get_version)(void);
   const char* (*get_version_string)(void);
   const char* (*result_to_string)(comocap_result result);
+  /** @} */
 
-  /* ---- 1.0: comocap.h, rigs ---- */
+  /** @name 1.0: comocap.h, rigs */
+  /** @{ */
+  /** The comocap.h function of the same name with the comocap_ prefix (comocap_rig_create()
+   *  and the other comocap_rig_* functions): same arguments, results and contract. */
   comocap_result (*rig_create)(comocap_rig* out_rig);
   void (*rig_destroy)(comocap_rig rig);
   comocap_result (*rig_add_user)(comocap_rig rig, const comocap_user_info* info);
@@ -162,8 +178,13 @@ typedef struct comocap_plugin_api {
                                    uint32_t* out_body_transceivers,
                                    uint32_t* out_environment_transceivers);
   const char* (*rig_last_error)(comocap_rig rig);
+  /** @} */
 
-  /* ---- 1.0: comocap.h, trackers ---- */
+  /** @name 1.0: comocap.h, trackers */
+  /** @{ */
+  /** The comocap.h function of the same name with the comocap_ prefix (comocap_method_name(),
+   *  comocap_tracker_create() and the other comocap_tracker_* functions): same arguments,
+   *  results and contract. */
   const char* (*method_name)(comocap_method method);
   comocap_result (*method_from_name)(const char* name, comocap_method* out_method);
   comocap_result (*tracker_create)(comocap_rig rig, const comocap_tracker_config* config,
@@ -189,7 +210,12 @@ typedef struct comocap_plugin_api {
   comocap_result (*tracker_get_user_status)(comocap_tracker tracker, uint32_t user_id,
                                             comocap_user_status* out_status);
 
-  /* ---- 1.0: the plugin's inbox (contracts above) ---- */
+  /** @} */
+
+  /** @name 1.0: the plugin's inbox */
+  /** @{ */
+  /** An inbox function; the contract of each (push from any thread, drain on the tracker's owning
+   *  thread) is stated in comocap_plugin.h just above this table. */
   comocap_result (*inbox_create)(comocap_tracker tracker, const comocap_plugin_inbox_config* config,
                                  comocap_plugin_inbox* out_inbox);
   void (*inbox_destroy)(comocap_plugin_inbox inbox);
@@ -200,6 +226,8 @@ typedef struct comocap_plugin_api {
   comocap_result (*inbox_get_stats)(comocap_plugin_inbox inbox,
                                     comocap_plugin_inbox_stats* out_stats);
   const char* (*inbox_last_error)(comocap_plugin_inbox inbox);
+
+  /** @} */
 
   /* ---- 1.1 and later append here: one group per header (comocap_sim.h, comocap_io.h,
    *      comocap_avatar.h, ...), in the order they are published. ---- */

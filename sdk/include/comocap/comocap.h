@@ -1,5 +1,6 @@
-/*
- * comocap.h - the public C API of the COMOCAP SDK (cooperative motion capture).
+/**
+ * @file comocap.h
+ * The public C API of the COMOCAP SDK (cooperative motion capture).
  *
  * This header set (comocap.h and the comocap_*.h files it includes) is the contract: a function or
  * type that is not declared here is not a published API and may change at any time.
@@ -37,6 +38,7 @@
 #    define COMOCAP_API __declspec(dllimport)
 #  endif
 #else
+/** Marks a function exported by the shared library. */
 #  define COMOCAP_API __attribute__((visibility("default")))
 #endif
 
@@ -51,8 +53,11 @@ extern "C" {
 /** Packs a version: 10 bits major, 10 bits minor, 12 bits patch. */
 #define COMOCAP_MAKE_VERSION(major, minor, patch) \
   ((((uint32_t)(major)) << 22) | (((uint32_t)(minor)) << 12) | ((uint32_t)(patch)))
+/** The major of a packed version. */
 #define COMOCAP_VERSION_MAJOR(v) (((uint32_t)(v) >> 22) & 0x3FFu)
+/** The minor of a packed version. */
 #define COMOCAP_VERSION_MINOR(v) (((uint32_t)(v) >> 12) & 0x3FFu)
+/** The patch of a packed version. */
 #define COMOCAP_VERSION_PATCH(v) ((uint32_t)(v)&0xFFFu)
 
 /** The version of the headers you compile against. */
@@ -69,6 +74,7 @@ COMOCAP_API const char* comocap_get_version_string(void);
  * Results
  * ------------------------------------------------------------------------------------------- */
 
+/** The outcome of a call: success codes >= 0, errors < 0. */
 typedef enum comocap_result {
   COMOCAP_SUCCESS = 0,
   /** The call worked but there is nothing yet (e.g. a transceiver not initialised). */
@@ -127,7 +133,9 @@ typedef enum comocap_result {
   COMOCAP_RESULT_MAX_ENUM = 0x7FFFFFFF
 } comocap_result;
 
+/** Whether a comocap_result is a success (>= 0). */
 #define COMOCAP_SUCCEEDED(r) ((r) >= 0)
+/** Whether a comocap_result is an error (< 0). */
 #define COMOCAP_FAILED(r) ((r) < 0)
 
 /** The enumerant's name, e.g. "COMOCAP_ERROR_SIGMA_INVALID"; "COMOCAP_RESULT_UNKNOWN" for others.
@@ -138,6 +146,7 @@ COMOCAP_API const char* comocap_result_to_string(comocap_result result);
  * Structure type tags
  * ------------------------------------------------------------------------------------------- */
 
+/** The type tag that begins every struct passed in or out. */
 typedef enum comocap_structure_type {
   COMOCAP_TYPE_UNKNOWN = 0,
   COMOCAP_TYPE_RIG_USER_INFO = 1,
@@ -164,23 +173,27 @@ typedef struct comocap_rig_T* comocap_rig;
 /** Identifies the environment (the room) where a user id is expected. */
 #define COMOCAP_ENVIRONMENT_USER UINT32_MAX
 
+/** One user (a person) of a rig. */
 typedef struct comocap_user_info {
   comocap_structure_type type; /**< COMOCAP_TYPE_RIG_USER_INFO */
-  const void* next;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
   uint32_t user_id;            /**< unique among users; not COMOCAP_ENVIRONMENT_USER */
   const char* name;            /**< copied; may be NULL */
 } comocap_user_info;
+/** Initialises a comocap_user_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_USER_INFO_INIT {COMOCAP_TYPE_RIG_USER_INFO, NULL, 0u, NULL}
 
+/** One transceiver of a rig: worn by a user, or fixed in the room at a surveyed position. */
 typedef struct comocap_transceiver_info {
   comocap_structure_type type; /**< COMOCAP_TYPE_RIG_TRANSCEIVER_INFO */
-  const void* next;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
   uint32_t transceiver_id;     /**< unique over the whole rig */
   uint32_t user_id;            /**< the wearer, or COMOCAP_ENVIRONMENT_USER for a fixed one */
   const char* name;            /**< copied; may be NULL */
   double position[3];          /**< environment only: the surveyed position in the room frame */
   double position_sigma;       /**< environment only: std. dev. of each coordinate, 0 = exact */
 } comocap_transceiver_info;
+/** Initialises a comocap_transceiver_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_TRANSCEIVER_INFO_INIT \
   {COMOCAP_TYPE_RIG_TRANSCEIVER_INFO, NULL, 0u, 0u, NULL, {0.0, 0.0, 0.0}, 0.0}
 
@@ -208,8 +221,10 @@ COMOCAP_API const char* comocap_rig_last_error(comocap_rig rig);
  * Tracker: the cooperative extended Kalman filter
  * ------------------------------------------------------------------------------------------- */
 
+/** A tracker: the cooperative filter over one rig. Not internally synchronised. */
 typedef struct comocap_tracker_T* comocap_tracker;
 
+/** The estimation method of a tracker. */
 typedef enum comocap_method {
   /** The paper's COMOCAP EKF: environment, intra-user and inter-user ranges; per step a target
    *  user in turn, target-reference cross-covariances kept, reference-reference ones dropped. */
@@ -238,10 +253,11 @@ typedef enum comocap_structure {
   COMOCAP_STRUCTURE_MAX_ENUM = 0x7FFFFFFF
 } comocap_structure;
 
+/** Tracker options (comocap_tracker_create); start from COMOCAP_TRACKER_CONFIG_INIT. */
 typedef struct comocap_tracker_config {
   comocap_structure_type type; /**< COMOCAP_TYPE_TRACKER_CONFIG */
-  const void* next;
-  comocap_method method;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
+  comocap_method method;       /**< the estimation method */
   double process_noise_q;      /**< PV model spectral density q (m^2/s^3), eqs 7-9; > 0 */
   double default_range_sigma;  /**< for ranges flagged COMOCAP_RANGE_FLAG_DEFAULT_SIGMA (m); > 0 */
   double gate_chi2;            /**< innovation gate on NIS (1 dof); 0 disables gating */
@@ -287,27 +303,31 @@ COMOCAP_API const char* comocap_tracker_last_error(comocap_tracker tracker);
 #define COMOCAP_RANGE_FLAG_NLOS_SUSPECTED 0x1u /**< the sender suspects a non-line-of-sight path */
 #define COMOCAP_RANGE_FLAG_DEFAULT_SIGMA 0x2u  /**< ignore sigma, use config.default_range_sigma */
 
+/** One range between two transceivers, at least one of them worn by a user. */
 typedef struct comocap_range_measurement {
   comocap_structure_type type; /**< COMOCAP_TYPE_RANGE_MEASUREMENT */
-  const void* next;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
   double time;                 /**< when the range was measured (s, tracker clock) */
   uint32_t from_id;            /**< transceiver ids: at least one worn by a user */
-  uint32_t to_id;
+  uint32_t to_id;              /**< the other end of the range */
   double range;                /**< m, >= 0 and <= config.max_range */
   double sigma;                /**< m, in [1e-6, 10]; ignored with COMOCAP_RANGE_FLAG_DEFAULT_SIGMA */
   uint32_t flags;              /**< COMOCAP_RANGE_FLAG_* */
 } comocap_range_measurement;
+/** Initialises a comocap_range_measurement: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RANGE_MEASUREMENT_INIT \
   {COMOCAP_TYPE_RANGE_MEASUREMENT, NULL, 0.0, 0u, 0u, 0.0, 0.0, 0u}
 
+/** An absolute position of one body transceiver with its covariance (e.g. from a headset). */
 typedef struct comocap_position_fix {
   comocap_structure_type type; /**< COMOCAP_TYPE_POSITION_FIX */
-  const void* next;
-  double time;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
+  double time;                 /**< when the position was measured (s, tracker clock) */
   uint32_t transceiver_id;     /**< a body-worn transceiver, e.g. the one on a tracked headset */
   double position[3];          /**< room frame (m) */
   double covariance[9];        /**< row-major 3x3, symmetric positive definite (m^2) */
 } comocap_position_fix;
+/** Initialises a comocap_position_fix: its type tag, next = NULL and the defaults. */
 #define COMOCAP_POSITION_FIX_INIT \
   {COMOCAP_TYPE_POSITION_FIX, NULL, 0.0, 0u, {0, 0, 0}, {0, 0, 0, 0, 0, 0, 0, 0, 0}}
 
@@ -340,16 +360,18 @@ COMOCAP_API comocap_result comocap_tracker_advance(comocap_tracker tracker, doub
 /** The tracker's current time (s), NaN before the first advance. */
 COMOCAP_API double comocap_tracker_time(comocap_tracker tracker);
 
+/** One transceiver's estimate at the tracker's time. */
 typedef struct comocap_transceiver_state {
   comocap_structure_type type; /**< COMOCAP_TYPE_TRANSCEIVER_STATE */
-  void* next;
-  uint32_t transceiver_id;
-  uint32_t user_id;
+  void* next; /**< extension chain: NULL (no extension is defined yet) */
+  uint32_t transceiver_id;     /**< the transceiver */
+  uint32_t user_id;            /**< its wearer, or COMOCAP_ENVIRONMENT_USER */
   int32_t initialised;         /**< 0 until the filter has a position for it */
-  double position[3];
-  double velocity[3];
+  double position[3];          /**< room frame (m) */
+  double velocity[3];          /**< room frame (m/s) */
   double position_covariance[9]; /**< row-major 3x3 */
 } comocap_transceiver_state;
+/** Initialises a comocap_transceiver_state: its type tag, next = NULL and the defaults. */
 #define COMOCAP_TRANSCEIVER_STATE_INIT \
   {COMOCAP_TYPE_TRANSCEIVER_STATE, NULL, 0u, 0u, 0, {0, 0, 0}, {0, 0, 0}, {0, 0, 0, 0, 0, 0, 0, 0, 0}}
 
@@ -364,12 +386,14 @@ COMOCAP_API comocap_result comocap_tracker_get_states(comocap_tracker tracker, u
                                                       uint32_t* out_count,
                                                       comocap_transceiver_state* out_states);
 
+/** The vector between two transceivers and its covariance (comocap_tracker_get_relative). */
 typedef struct comocap_relative_position {
   comocap_structure_type type; /**< COMOCAP_TYPE_RELATIVE_POSITION */
-  void* next;
+  void* next;                  /**< extension chain: NULL (no extension is defined yet) */
   double offset[3];            /**< position(b) - position(a), room frame */
   double covariance[9];        /**< Cov(b) + Cov(a) - Cov(a,b) - Cov(b,a), with the cross terms the method keeps */
 } comocap_relative_position;
+/** Initialises a comocap_relative_position: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RELATIVE_POSITION_INIT \
   {COMOCAP_TYPE_RELATIVE_POSITION, NULL, {0, 0, 0}, {0, 0, 0, 0, 0, 0, 0, 0, 0}}
 
@@ -379,9 +403,10 @@ COMOCAP_API comocap_result comocap_tracker_get_relative(comocap_tracker tracker,
                                                         uint32_t b_id,
                                                         comocap_relative_position* out_relative);
 
+/** What the last comocap_tracker_advance did with the queued measurements. */
 typedef struct comocap_step_diagnostics {
   comocap_structure_type type; /**< COMOCAP_TYPE_STEP_DIAGNOSTICS */
-  void* next;
+  void* next;                  /**< extension chain: NULL (no extension is defined yet) */
   uint64_t offered;            /**< measurements taken from the queue by the last advance */
   uint64_t used;               /**< applied in an update */
   uint64_t gated;              /**< refused by the innovation gate */
@@ -390,8 +415,9 @@ typedef struct comocap_step_diagnostics {
   uint64_t refused_invalid;    /**< refused at push since the previous advance */
   double nis_mean;             /**< mean normalised innovation squared of the used ones (1 when consistent) */
   uint64_t total_used;         /**< since creation */
-  uint64_t total_gated;
+  uint64_t total_gated;        /**< gated since creation */
 } comocap_step_diagnostics;
+/** Initialises a comocap_step_diagnostics: its type tag, next = NULL and the defaults. */
 #define COMOCAP_STEP_DIAGNOSTICS_INIT \
   {COMOCAP_TYPE_STEP_DIAGNOSTICS, NULL, 0u, 0u, 0u, 0u, 0u, 0u, 0.0, 0u, 0u}
 
@@ -406,15 +432,17 @@ COMOCAP_API comocap_result comocap_tracker_get_diagnostics(comocap_tracker track
 #define COMOCAP_STATUS_ROTATION_UNOBSERVABLE 0x4u    /**< the group may rotate about some axis unseen */
 #define COMOCAP_STATUS_DIVERGING 0x8u               /**< innovations far beyond their covariance */
 
+/** Observability and health of one user (comocap_tracker_get_user_status). */
 typedef struct comocap_user_status {
   comocap_structure_type type; /**< COMOCAP_TYPE_USER_STATUS */
-  void* next;
-  uint32_t user_id;
+  void* next;                  /**< extension chain: NULL (no extension is defined yet) */
+  uint32_t user_id;            /**< the user */
   uint32_t flags;              /**< COMOCAP_STATUS_* */
   double unobservable_axis[3]; /**< with ROTATION_UNOBSERVABLE: the worst-observed rotation axis */
   double weakest_mode_sigma;   /**< std. dev. (m, rotations at 1 m lever) of the weakest absolute mode */
   double nis_mean;             /**< recent mean NIS of this user's measurements */
 } comocap_user_status;
+/** Initialises a comocap_user_status: its type tag, next = NULL and the defaults. */
 #define COMOCAP_USER_STATUS_INIT \
   {COMOCAP_TYPE_USER_STATUS, NULL, 0u, 0u, {0, 0, 0}, 0.0, 0.0}
 

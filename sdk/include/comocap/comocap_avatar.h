@@ -1,5 +1,6 @@
-/*
- * comocap_avatar.h - avatars and retargeting: load a glTF 2.0 / VRM (0.x and 1.0) avatar, bind it
+/**
+ * @file comocap_avatar.h
+ * Avatars and retargeting: load a glTF 2.0 / VRM (0.x and 1.0) avatar, bind it
  * to a tracked user, and every frame get its pose (local joint rotations and translations, and
  * skinning matrices) from the tracker's estimates. See docs/retargeting.md.
  *
@@ -21,9 +22,13 @@
 extern "C" {
 #endif
 
+/** The type tag of comocap_avatar_load_info. */
 #define COMOCAP_TYPE_AVATAR_LOAD_INFO ((comocap_structure_type)300)
+/** The type tag of comocap_avatar_node_info. */
 #define COMOCAP_TYPE_AVATAR_NODE_INFO ((comocap_structure_type)301)
+/** The type tag of comocap_retarget_config. */
 #define COMOCAP_TYPE_RETARGET_CONFIG ((comocap_structure_type)302)
+/** The type tag of comocap_retarget_site. */
 #define COMOCAP_TYPE_RETARGET_SITE ((comocap_structure_type)303)
 
 /** An avatar: its node hierarchy, skins and humanoid map, and its latest pose. */
@@ -47,14 +52,16 @@ typedef enum comocap_human_bone {
  * Avatars
  * ------------------------------------------------------------------------------------------- */
 
+/** Where to load an avatar from (comocap_avatar_load). */
 typedef struct comocap_avatar_load_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_AVATAR_LOAD_INFO */
-  const void* next;
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   const char* path;             /**< .glb, .vrm or .gltf (buffers embedded or beside it) */
   /** NULL, or a JSON bone map {"humanoid": {"hips": "node name", ...}} that overrides the VRM
    *  extension and the naming conventions for the bones it names. */
   const char* bone_map_path;
 } comocap_avatar_load_info;
+/** Initialises a comocap_avatar_load_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_AVATAR_LOAD_INFO_INIT {COMOCAP_TYPE_AVATAR_LOAD_INFO, NULL, NULL, NULL}
 
 /** Creates an empty avatar. Any thread. */
@@ -73,16 +80,18 @@ COMOCAP_API const char* comocap_avatar_last_error(comocap_avatar avatar);
  *  (already loaded). */
 COMOCAP_API comocap_result comocap_avatar_load(comocap_avatar avatar, const comocap_avatar_load_info* info);
 
+/** One node of a loaded avatar: name, parent, humanoid bone, rest transform. */
 typedef struct comocap_avatar_node_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_AVATAR_NODE_INFO */
-  void* next;
+  void* next;                   /**< extension chain: NULL (no extension is defined yet) */
   const char* name;             /**< owned by the avatar, valid until it is destroyed */
   int32_t parent;               /**< node index, -1 for a root; parents may follow children */
   int32_t human_bone;           /**< the comocap_human_bone it carries, or -1 */
   float rest_translation[3];    /**< the file's local rest transform */
   float rest_rotation[4];       /**< (x, y, z, w) */
-  float rest_scale[3];
+  float rest_scale[3];          /**< the file's local rest scale */
 } comocap_avatar_node_info;
+/** Initialises a comocap_avatar_node_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_AVATAR_NODE_INFO_INIT {COMOCAP_TYPE_AVATAR_NODE_INFO, NULL, NULL, -1, -1, {0, 0, 0}, {0, 0, 0, 1}, {1, 1, 1}}
 
 /** The glTF nodes (joints are nodes), in file order: names and parent indices, once. Two-call
@@ -117,9 +126,10 @@ COMOCAP_API comocap_result comocap_avatar_get_skinning_matrices(comocap_avatar a
  * Retargeting
  * ------------------------------------------------------------------------------------------- */
 
+/** Options of retargeting (comocap_retarget_create). */
 typedef struct comocap_retarget_config {
   comocap_structure_type type;  /**< COMOCAP_TYPE_RETARGET_CONFIG */
-  const void* next;
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   /** Frames of estimates a user's body is calibrated from (one frame per update in which all of
    *  the user's sites are initialised), e.g. a T-pose or the first second of motion. */
   uint32_t calibration_frames;
@@ -128,6 +138,7 @@ typedef struct comocap_retarget_config {
   double contact_distance;      /**< m: hands this close are in full contact */
   double release_distance;      /**< m: and from here on not at all */
 } comocap_retarget_config;
+/** Initialises a comocap_retarget_config: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RETARGET_CONFIG_INIT {COMOCAP_TYPE_RETARGET_CONFIG, NULL, 30u, 3u, 1, 0.20, 0.35}
 
 /** Creates retargeting on a tracker (which must outlive it). The rig's body transceivers are
@@ -141,15 +152,18 @@ COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker, cons
                                                    comocap_retarget* out_retarget);
 /** Destroys it, unbinding its avatars (they keep their last pose); NULL is a no-op. */
 COMOCAP_API void comocap_retarget_destroy(comocap_retarget retarget);
+/** The details of the last failed call on this retargeter, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_retarget_last_error(comocap_retarget retarget);
 
+/** Where a transceiver sits on the body: the bone it is fixed to and its offset. */
 typedef struct comocap_retarget_site {
   comocap_structure_type type;  /**< COMOCAP_TYPE_RETARGET_SITE */
-  const void* next;
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   comocap_human_bone bone;      /**< the bone whose frame carries it (not UPPER_CHEST) */
   double offset[3];             /**< m, in that bone's frame at the T-pose (room axes, facing +Z) */
   double offset_sigma;          /**< m, how well the offset is known (calibration refines it) */
 } comocap_retarget_site;
+/** Initialises a comocap_retarget_site: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RETARGET_SITE_INIT {COMOCAP_TYPE_RETARGET_SITE, NULL, COMOCAP_BONE_HIPS, {0, 0, 0}, 0.005}
 
 /** Where a body transceiver sits, for transceivers without a standard name or worn elsewhere.

@@ -1,5 +1,6 @@
-/*
- * comocap_io.h - measurement sources (a live UDP stream, a recording file, records pushed by the
+/**
+ * @file comocap_io.h
+ * Measurement sources (a live UDP stream, a recording file, records pushed by the
  * engine), ordering, statistics, and crash-safe recording. The wire format is in
  * docs/wire-format.md; the design in docs/io.md.
  *
@@ -28,9 +29,13 @@
 extern "C" {
 #endif
 
+/** The type tag of comocap_source_config. */
 #define COMOCAP_TYPE_SOURCE_CONFIG ((comocap_structure_type)200)
+/** The type tag of comocap_sender_stats. */
 #define COMOCAP_TYPE_SENDER_STATS ((comocap_structure_type)201)
+/** The type tag of comocap_source_totals. */
 #define COMOCAP_TYPE_SOURCE_TOTALS ((comocap_structure_type)202)
+/** The type tag of comocap_recorder_config. */
 #define COMOCAP_TYPE_RECORDER_CONFIG ((comocap_structure_type)203)
 
 /** The wire/recording format version this library reads and writes. */
@@ -38,9 +43,12 @@ extern "C" {
 /** The sender id a recording's chunks carry. */
 #define COMOCAP_RECORDER_SENDER 0xFFFFFFFEu
 
+/** A measurement source: a UDP stream, a recording file, or records pushed by the caller. */
 typedef struct comocap_source_T* comocap_source;
+/** An append-only recording file of measurements. */
 typedef struct comocap_recorder_T* comocap_recorder;
 
+/** How a source hands its records to the attached tracker. */
 typedef enum comocap_apply_mode {
   /** Per timestamp: that timestamp's records in a fixed order, then comocap_tracker_advance to it.
    *  Estimates depend only on the records, not on how they arrived: replay is bit-identical. */
@@ -51,25 +59,27 @@ typedef enum comocap_apply_mode {
   COMOCAP_APPLY_MAX_ENUM = 0x7FFFFFFF
 } comocap_apply_mode;
 
+/** Options of a measurement source (comocap_source_create). */
 typedef struct comocap_source_config {
   comocap_structure_type type; /**< COMOCAP_TYPE_SOURCE_CONFIG */
-  const void* next;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
   double reorder_window;       /**< s of timestamp time a record may wait for earlier ones, [0, 60] */
   uint32_t queue_capacity;     /**< records between producer and engine, >= 1636 (one full datagram) */
   uint32_t reorder_capacity;   /**< records held for ordering; when full the oldest is applied early */
-  comocap_apply_mode apply_mode;
+  comocap_apply_mode apply_mode; /**< how records reach the attached tracker */
   int32_t realtime;            /**< file sources: release records at the pace of their timestamps */
   const uint32_t* senders;     /**< known sender ids (copied); NULL/0 = any, up to 1024 distinct */
-  uint32_t sender_count;
+  uint32_t sender_count;       /**< number of ids in senders */
 } comocap_source_config;
+/** Initialises a comocap_source_config: its type tag, next = NULL and the defaults. */
 #define COMOCAP_SOURCE_CONFIG_INIT \
   {COMOCAP_TYPE_SOURCE_CONFIG, NULL, 0.0, 65536u, 65536u, COMOCAP_APPLY_STEPPED, 0, NULL, 0u}
 
 /** Per-sender counters. Datagram counts: malformed, crc_failures. Record counts: the others. */
 typedef struct comocap_sender_stats {
   comocap_structure_type type; /**< COMOCAP_TYPE_SENDER_STATS */
-  void* next;
-  uint32_t sender;
+  void* next;                  /**< extension chain: NULL (no extension is defined yet) */
+  uint32_t sender;             /**< the sender id of the datagrams */
   uint64_t received;           /**< records in well-formed datagrams */
   uint64_t applied;            /**< records the tracker accepted */
   uint64_t late;               /**< dropped: older than the reorder window allows */
@@ -79,11 +89,13 @@ typedef struct comocap_sender_stats {
   uint64_t queue_overflows;    /**< dropped: the queue was full */
   uint64_t invalid;            /**< refused by the tracker (unknown transceiver, range out of domain...) */
 } comocap_sender_stats;
+/** Initialises a comocap_sender_stats: its type tag, next = NULL and the defaults. */
 #define COMOCAP_SENDER_STATS_INIT {COMOCAP_TYPE_SENDER_STATS, NULL, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u}
 
+/** Counters of a source over every sender (comocap_source_get_totals). */
 typedef struct comocap_source_totals {
   comocap_structure_type type; /**< COMOCAP_TYPE_SOURCE_TOTALS */
-  void* next;
+  void* next;                  /**< extension chain: NULL (no extension is defined yet) */
   comocap_sender_stats all;    /**< sums over every sender, plus malformed datagrams of no known sender */
   uint64_t datagrams;          /**< datagrams offered, valid or not */
   uint64_t unknown_sender;     /**< records from senders not in the list (dropped) */
@@ -93,6 +105,7 @@ typedef struct comocap_source_totals {
   uint64_t file_skipped_bytes; /**< file sources: bytes of torn or corrupt chunks skipped */
   uint64_t file_chunks;        /**< file sources: measurement chunks recovered */
 } comocap_source_totals;
+/** Initialises a comocap_source_totals: its type tag, next = NULL and the defaults. */
 #define COMOCAP_SOURCE_TOTALS_INIT \
   {COMOCAP_TYPE_SOURCE_TOTALS, NULL, COMOCAP_SENDER_STATS_INIT, 0u, 0u, 0u, 0u, 0u, 0u, 0u}
 
@@ -154,13 +167,15 @@ COMOCAP_API comocap_result comocap_source_get_totals(comocap_source source, como
  *  CALL_ORDER when the rig is not empty. */
 COMOCAP_API comocap_result comocap_source_get_rig(comocap_source source, comocap_rig rig);
 
+/** Options of a recorder (comocap_recorder_create). */
 typedef struct comocap_recorder_config {
   comocap_structure_type type; /**< COMOCAP_TYPE_RECORDER_CONFIG */
-  const void* next;
+  const void* next;            /**< extension chain: NULL (no extension is defined yet) */
   double flush_period;         /**< s between chunk writes; a crash loses at most this much, [0, 3600] */
   uint32_t max_chunk_records;  /**< a chunk is written when it holds this many records */
   int32_t sync;                /**< fdatasync after each chunk (survives power loss; slower) */
 } comocap_recorder_config;
+/** Initialises a comocap_recorder_config: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RECORDER_CONFIG_INIT {COMOCAP_TYPE_RECORDER_CONFIG, NULL, 0.1, 8192u, 0}
 
 /** Creates (truncates) a recording file and writes the rig into it. config may be NULL.
@@ -171,6 +186,7 @@ COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig
 /** Writes what is pending, closes the file and frees the recorder; NULL is a no-op. Detach it
  *  from any source first. */
 COMOCAP_API void comocap_recorder_destroy(comocap_recorder recorder);
+/** The details of the last failed call on this recorder, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_recorder_last_error(comocap_recorder recorder);
 /** Appends records (e.g. ones the engine feeds the tracker itself). Errors: STRUCTURE_TYPE,
  *  NOT_FINITE, FILE_IO. */

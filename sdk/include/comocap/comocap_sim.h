@@ -1,5 +1,6 @@
-/*
- * comocap_sim.h - the transceiver simulator of the COMOCAP SDK: real motion capture (a BVH pair,
+/**
+ * @file comocap_sim.h
+ * The transceiver simulator of the COMOCAP SDK: real motion capture (a BVH pair,
  * or a CSV of named points) drives simulated body-worn and environment transceivers, and the
  * scenario yields, cycle by cycle, the rig, the range measurements and headset position fixes a
  * real system would produce, and the ground truth. See docs/simulator.md.
@@ -17,13 +18,17 @@
 extern "C" {
 #endif
 
+/** The type tag of comocap_sim_options. */
 #define COMOCAP_TYPE_SIM_OPTIONS ((comocap_structure_type)100)
+/** The type tag of comocap_sim_info. */
 #define COMOCAP_TYPE_SIM_INFO ((comocap_structure_type)101)
+/** The type tag of comocap_sim_truth. */
 #define COMOCAP_TYPE_SIM_TRUTH ((comocap_structure_type)102)
 
 /** A simulated scenario: motion, placement, layout and measurement model, stepped by cycles. */
 typedef struct comocap_sim_scenario_T* comocap_sim_scenario;
 
+/** When the simulated ranges of a cycle are measured. */
 typedef enum comocap_sim_timing {
   /** Every pair once per cycle, stamped at the cycle time k / rate (the paper's setting). */
   COMOCAP_SIM_TIMING_ALL_PAIRS = 0,
@@ -33,16 +38,17 @@ typedef enum comocap_sim_timing {
   COMOCAP_SIM_TIMING_MAX_ENUM = 0x7FFFFFFF
 } comocap_sim_timing;
 
+/** Options of a simulated scenario (comocap_sim_scenario_create). */
 typedef struct comocap_sim_options {
   comocap_structure_type type;  /**< COMOCAP_TYPE_SIM_OPTIONS */
-  const void* next;
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   const char* layout;           /**< "paper2", "room4", "room8" or a JSON file; NULL = "room4" */
   const char* placement_path;   /**< BVH input: a JSON placement file; NULL = the built-in 13 */
   double rate_hz;               /**< measurement cycles per second */
   double noise_sigma;           /**< Gaussian range noise (m) */
-  uint64_t seed;
+  uint64_t seed; /**< seed of the noise, NLOS and dropout draws (same seed, same ranges) */
   double contact_distance;      /**< BVH pair: align B so the closest right wrists are this far (m); < 0 = no alignment */
-  comocap_sim_timing timing;
+  comocap_sim_timing timing;    /**< when the ranges of a cycle are measured */
   double speed_of_sound;        /**< m/s, for COMOCAP_SIM_TIMING_BROADCAST */
   double nlos_probability;      /**< chance of a non-line-of-sight range (always longer) */
   double nlos_mean_excess;      /**< mean excess length of an NLOS range (m), exponential */
@@ -51,32 +57,37 @@ typedef struct comocap_sim_options {
   int32_t body_occlusion;       /**< non-zero: links through a body (bone capsules) dropped (BVH only) */
   int32_t headset;              /**< non-zero: 90 Hz, 1 mm position fixes of each "head" transceiver */
 } comocap_sim_options;
+/** Initialises a comocap_sim_options: its type tag, next = NULL and the defaults. */
 #define COMOCAP_SIM_OPTIONS_INIT                                                          \
   {COMOCAP_TYPE_SIM_OPTIONS, NULL, NULL, NULL, 120.0, 0.002, 1u, 0.12,                    \
    COMOCAP_SIM_TIMING_ALL_PAIRS, 343.0, 0.0, 0.1, 0.0, 0, 0, 0}
 
+/** What a scenario holds: counts, cycles, rate, duration and alignment. */
 typedef struct comocap_sim_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_SIM_INFO */
-  void* next;
-  uint32_t users;
-  uint32_t body_transceivers;
-  uint32_t environment_transceivers;
+  void* next;                   /**< extension chain: NULL (no extension is defined yet) */
+  uint32_t users;               /**< number of users */
+  uint32_t body_transceivers;   /**< number of body-worn transceivers */
+  uint32_t environment_transceivers; /**< number of environment transceivers */
   uint32_t cycles;              /**< how many times step() succeeds */
-  double rate_hz;
+  double rate_hz;               /**< measurement cycles per second */
   double duration;              /**< s, of the motion */
   double alignment_shift;       /**< m, how far B was moved along the approach axis (0 if not aligned) */
-  double approach_axis[3];
+  double approach_axis[3];      /**< unit vector along which B was moved (room frame) */
 } comocap_sim_info;
+/** Initialises a comocap_sim_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_SIM_INFO_INIT \
   {COMOCAP_TYPE_SIM_INFO, NULL, 0u, 0u, 0u, 0u, 0.0, 0.0, 0.0, {0, 0, 0}}
 
+/** The true position of one body transceiver at the current cycle. */
 typedef struct comocap_sim_truth {
   comocap_structure_type type;  /**< COMOCAP_TYPE_SIM_TRUTH */
-  void* next;
-  uint32_t transceiver_id;
-  uint32_t user_id;
+  void* next;                   /**< extension chain: NULL (no extension is defined yet) */
+  uint32_t transceiver_id;      /**< a body transceiver */
+  uint32_t user_id;             /**< its wearer */
   double position[3];           /**< room frame (m) at the current cycle time */
 } comocap_sim_truth;
+/** Initialises a comocap_sim_truth: its type tag, next = NULL and the defaults. */
 #define COMOCAP_SIM_TRUTH_INIT {COMOCAP_TYPE_SIM_TRUTH, NULL, 0u, 0u, {0, 0, 0}}
 
 /** Creates a scenario from two BVH files (person A and B, CMU units: 1 unit = 1/0.45 inch; frame
@@ -100,6 +111,7 @@ COMOCAP_API void comocap_sim_scenario_destroy(comocap_sim_scenario scenario);
 /** The details of the last failed call on this scenario, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_sim_scenario_last_error(comocap_sim_scenario scenario);
 
+/** The scenario's counts, cycles, rate, duration and alignment. */
 COMOCAP_API comocap_result comocap_sim_scenario_get_info(comocap_sim_scenario scenario,
                                                          comocap_sim_info* out_info);
 /** A new rig with the scenario's users and transceivers; the caller owns it (comocap_rig_destroy). */
