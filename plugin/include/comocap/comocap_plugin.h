@@ -106,7 +106,9 @@ typedef struct comocap_plugin_inbox_stats {
 #define COMOCAP_PLUGIN_INBOX_STATS_INIT \
   {COMOCAP_TYPE_PLUGIN_INBOX_STATS, NULL, 0u, 0u, 0u, 0u, 0u, COMOCAP_SUCCESS, 0u, 0u, 0u}
 
-/* The inbox functions are reached through the table (members inbox_*); their contracts:
+/** @struct comocap_plugin_api
+ * @par The inbox functions
+ * The inbox functions are reached through the table (members inbox_*); their contracts:
  *
  * inbox_create(tracker, config, out_inbox): on the tracker's owning thread. config NULL = defaults.
  *   All memory is allocated here (two buffers of capacity ranges). The inbox refers to the tracker:
@@ -215,7 +217,7 @@ typedef struct comocap_plugin_api {
   /** @name 1.0: the plugin's inbox */
   /** @{ */
   /** An inbox function; the contract of each (push from any thread, drain on the tracker's owning
-   *  thread) is stated in comocap_plugin.h just above this table. */
+   *  thread) is under "The inbox functions" in this table's description. */
   comocap_result (*inbox_create)(comocap_tracker tracker, const comocap_plugin_inbox_config* config,
                                  comocap_plugin_inbox* out_inbox);
   void (*inbox_destroy)(comocap_plugin_inbox inbox);
