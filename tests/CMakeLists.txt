@@ -8,6 +8,9 @@ function(comocap_add_layer_tests layer)
   foreach(src ${test_sources})
     get_filename_component(stem ${src} NAME_WE)
     string(REGEX REPLACE "_test$" "" module ${stem})
+    if(layer STREQUAL "api" AND module STREQUAL "render" AND NOT TARGET comocap_render)
+      continue()  # the public render API is built only with the renderer
+    endif()
     set(target test_${layer}_${module})
     add_executable(${target} ${src})
     target_link_libraries(${target} PRIVATE GTest::gtest_main comocap_warnings ${ARGN})
@@ -16,7 +19,11 @@ function(comocap_add_layer_tests layer)
       COMOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data"
       COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}")
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer})
+    set(labels ${layer})
+    if(layer STREQUAL "api" AND module STREQUAL "render")
+      list(APPEND labels render)
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
   endforeach()
 endfunction()
 
