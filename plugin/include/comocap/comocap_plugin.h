@@ -249,6 +249,8 @@ typedef struct comocap_plugin_api {
 
   /** @name 1.1: comocap_sim.h (contracts there; check COMOCAP_PLUGIN_API_HAS(api, sim_scenario_create_bvh)) */
   /** @{ */
+  /** The comocap_sim.h function of the same name with the comocap_ prefix: same arguments, results,
+   *  contract. */
   comocap_result (*sim_scenario_create_bvh)(const char* bvh_a, const char* bvh_b,
                                             const comocap_sim_options* options,
                                             comocap_sim_scenario* out_scenario, char* error_message,
@@ -277,6 +279,8 @@ typedef struct comocap_plugin_api {
 
   /** @name 1.2: comocap_avatar.h (contracts there; check COMOCAP_PLUGIN_API_HAS(api, retarget_update)) */
   /** @{ */
+  /** The comocap_avatar.h function of the same name with the comocap_ prefix: same arguments, results,
+   *  contract. */
   comocap_result (*avatar_create)(comocap_avatar* out_avatar);
   void (*avatar_destroy)(comocap_avatar avatar);
   const char* (*avatar_last_error)(comocap_avatar avatar);
@@ -308,6 +312,8 @@ typedef struct comocap_plugin_api {
 
   /** @name 1.3: comocap_io.h (contracts and threads there; check COMOCAP_PLUGIN_API_HAS(api, encode_ranges)) */
   /** @{ */
+  /** The comocap_io.h function of the same name with the comocap_ prefix: same arguments, results,
+   *  contract. */
   comocap_result (*source_create)(const char* url, const comocap_source_config* config,
                                   comocap_source* out_source);
   const char* (*io_last_create_error)(void);
