@@ -58,11 +58,13 @@ struct FastResult {
   std::vector<Eigen::VectorXd> estimates;  // per cycle, for the comparison with joint
 };
 
-FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool keep_estimates) {
+// One workload through filter::Tracker in the given covariance structure (joint ignores it).
+FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool keep_estimates,
+                    Structure structure = Structure::Decoupled) {
   Room room = make_room(w.users, w.anchors);
   filter::TrackerConfig c;
   c.method = method;
-  c.structure = Structure::Decoupled;
+  c.structure = structure;
   c.group_window = w.broadcast ? kCycle : 0.0;
   c.max_pending = 1u << 20;
   std::unique_ptr<filter::Tracker> t;
@@ -103,54 +105,6 @@ FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool
   r.cycle_us_median = median(cycle_us);
   r.realtime_factor = r.simulated_s / r.wall_s;
   r.measurements_per_s = total_measurements / r.simulated_s;
-  r.rms_mm = n ? 1000.0 * std::sqrt(sq / n) : std::nan("");
-  return r;
-}
-
-FastResult run_aggregate(const Workload& w, Method method, double wall_budget_s, bool keep) {
-  // The same workload through the aggregate structure (the paper's covariance, scalar updates).
-  Room room = make_room(w.users, w.anchors);
-  filter::TrackerConfig c;
-  c.method = method;
-  c.structure = Structure::Aggregate;
-  c.group_window = w.broadcast ? kCycle : 0.0;
-  c.max_pending = 1u << 20;
-  std::unique_ptr<filter::Tracker> t;
-  filter::Tracker::create(room.rig, c, &t);
-  std::vector<Vec3> p;
-  truth_at(room, 0.0, &p);
-  for (size_t i = 0; i < p.size(); ++i) t->set_initial_state(room.body_ids[i], p[i], Vec3::Zero(), 0.01, 0.3);
-  std::mt19937_64 rng(42);
-  std::vector<RangeMeasurement> ms;
-  std::vector<double> cycle_us;
-  FastResult r;
-  double sq = 0.0;
-  long n = 0, total = 0;
-  const int cycles = static_cast<int>(std::lround(w.duration_s / kCycle));
-  for (int k = 0; k < cycles; ++k) {
-    measurements_for_cycle(w, room, k, rng, &ms);
-    const auto start = Clock::now();
-    for (const auto& m : ms) t->push_range(m);
-    t->advance((k + 1) * kCycle);
-    const double us = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
-    cycle_us.push_back(us);
-    r.wall_s += us * 1e-6;
-    total += static_cast<long>(ms.size());
-    ++r.cycles;
-    truth_at(room, (k + 1) * kCycle, &p);
-    if ((k + 1) * kCycle >= 0.5) {
-      for (size_t i = 0; i < p.size(); ++i) {
-        sq += (t->state().segment<3>(6 * static_cast<Eigen::Index>(i)) - p[i]).squaredNorm();
-        ++n;
-      }
-    }
-    if (keep) r.estimates.push_back(t->state());
-    if (r.wall_s > wall_budget_s) break;
-  }
-  r.simulated_s = r.cycles * kCycle;
-  r.cycle_us_median = median(cycle_us);
-  r.realtime_factor = r.simulated_s / r.wall_s;
-  r.measurements_per_s = total / r.simulated_s;
   r.rms_mm = n ? 1000.0 * std::sqrt(sq / n) : std::nan("");
   return r;
 }
@@ -380,7 +334,7 @@ int run(const std::string& json_path, bool quick) {
     if (w.name == "paper") {
       // The paper's own covariance structure (aggregate, scalar updates), for comparison.
       for (Method m : {Method::Comocap, Method::MsComocap}) {
-        FastResult r = run_aggregate(w, m, 60.0, false);
+        FastResult r = run_fast(w, m, 60.0, false, Structure::Aggregate);
         nlohmann::json j{{"name", w.name},         {"method", filter::method_name(m)},
                          {"structure", "aggregate"}, {"users", w.users},
                          {"measurements_per_s", r.measurements_per_s},
