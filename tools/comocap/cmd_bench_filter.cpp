@@ -259,7 +259,7 @@ double dense_flops(int bodies, double measurements_per_cycle) {
   return 4.0 * n * n * n + 2.0 * m * n * n + 2.0 * m * m * n + m * m * m / 3.0;
 }
 
-int run(const std::string& json_path, bool quick) {
+int run(const std::string& json_path, bool quick, const std::string& only, bool skip_dense) {
   const unsigned cores = std::thread::hardware_concurrency();
   const double scale = quick ? 0.2 : 1.0;
   const std::vector<Workload> workloads = {
@@ -278,6 +278,7 @@ int run(const std::string& json_path, bool quick) {
               "meas/s", "cycle_us", "dense_us", "speedup", "realtime", "rms_mm", "vs_joint");
   double flops_per_s = 0.0;  // measured dense rate, for the cost model
   for (const Workload& w : workloads) {
+    if (!only.empty() && only != w.name) continue;
     std::map<Method, FastResult> fast;
     const bool compare_with_joint = w.name == "paper";
     FastResult joint;
@@ -288,7 +289,9 @@ int run(const std::string& json_path, bool quick) {
       double dense_us = std::nan("");
       bool dense_estimated = false;
       const double est_s = flops_per_s > 0 ? dense_flops(w.users * 13, r.measurements_per_s * kCycle) / flops_per_s : 0.0;
-      if (est_s < 30.0) {
+      if (skip_dense) {
+        // nothing: the dense baseline is not run
+      } else if (est_s < 30.0) {
         dense_us = run_dense(w, m, w.name == "paper" ? 40 : 4, 30.0, &dense_cycles);
         if (w.name == "paper" && m == Method::Joint) {
           flops_per_s = dense_flops(26, r.measurements_per_s * kCycle) / (dense_us * 1e-6);
@@ -354,6 +357,7 @@ int run(const std::string& json_path, bool quick) {
   std::printf("\nscaling (broadcast, cost = wall seconds per simulated second)\n");
   nlohmann::json scaling = nlohmann::json::object();
   for (Method m : {Method::MsComocap, Method::Comocap}) {
+    if (!only.empty() && only != "scaling") break;
     std::vector<double> lx, ly;
     nlohmann::json points = nlohmann::json::array();
     for (int users : {2, 4, 8, 16}) {
@@ -391,6 +395,8 @@ int run(const std::string& json_path, bool quick) {
 struct Options {
   std::string json;
   bool quick = false;
+  std::string only;
+  bool skip_dense = false;
 };
 
 const tool::Register kBenchFilter("bench", "filter", "filter speed and scale against a dense textbook EKF",
@@ -398,7 +404,10 @@ const tool::Register kBenchFilter("bench", "filter", "filter speed and scale aga
                                     auto o = std::make_shared<Options>();
                                     app.add_option("--json", o->json, "write the results as JSON");
                                     app.add_flag("--quick", o->quick, "short runs (a smoke test, not for figures)");
-                                    return std::function<int()>([o] { return run(o->json, o->quick); });
+                                    app.add_option("--only", o->only, "run one part: paper, room8, arena16 or scaling")
+                                        ->check(CLI::IsMember({"paper", "room8", "arena16", "scaling"}));
+                                    app.add_flag("--skip-dense", o->skip_dense, "do not run the dense baseline (for profiling the fast filter)");
+                                    return std::function<int()>([o] { return run(o->json, o->quick, o->only, o->skip_dense); });
                                   });
 
 }  // namespace
