@@ -288,6 +288,37 @@ TEST(Decoupled, OneUserEqualsTheDenseBatchEkf) {
   EXPECT_TRUE(t->covariance().isApprox(dense.P, 1e-8));
 }
 
+TEST(Decoupled, PositionOnlyStepEqualsTheFullStep) {
+  // A step whose ranges are all at its own time has information on positions only and takes
+  // the short update; moving one range 1e-12 s earlier gives the others H velocity terms (of 1e-12) and sends
+  // the step through the full square-root update. Both must give the same posterior, with
+  // references (two users, comocap) and without.
+  for (int users : {1, 2}) {
+    Scene s = make_scene(users, 4);
+    Truth truth = initial_truth(s);
+    TrackerConfig c = config_for(Method::Comocap, 1.0, Structure::Decoupled);
+    c.group_window = 1e-6;
+    std::unique_ptr<Tracker> short_path, full_path;
+    ASSERT_TRUE(Tracker::create(s.rig, c, &short_path));
+    ASSERT_TRUE(Tracker::create(s.rig, c, &full_path));
+    start_from(*short_path, nullptr, s, truth, 0.01, 0.1);
+    start_from(*full_path, nullptr, s, truth, 0.01, 0.1);
+    std::mt19937_64 rng(33);
+    for (int f = 1; f <= 30; ++f) {
+      step_truth(&truth, 1.0, 0.01, rng);
+      auto ms = all_ranges(s, truth, f * 0.01, 0.002, rng);
+      for (const auto& m : ms) ASSERT_TRUE(short_path->push_range(m));
+      ms.back().time -= 1e-12;  // the step starts there: every other range is 1e-12 s later
+      for (const auto& m : ms) ASSERT_TRUE(full_path->push_range(m));
+      ASSERT_TRUE(short_path->advance(f * 0.01));
+      ASSERT_TRUE(full_path->advance(f * 0.01));
+    }
+    EXPECT_TRUE(short_path->state().isApprox(full_path->state(), 1e-10)) << users << " users";
+    EXPECT_TRUE(short_path->covariance().isApprox(full_path->covariance(), 1e-8)) << users << " users";
+    EXPECT_EQ(short_path->diagnostics().total_used, full_path->diagnostics().total_used);
+  }
+}
+
 TEST(Decoupled, WorkerThreadsGiveIdenticalResults) {
   Scene s = make_scene(4, 4);
   Truth truth = initial_truth(s);
@@ -419,29 +450,41 @@ TEST(Tracker, MultilateratesWithoutAStart) {
 }
 
 TEST(Tracker, OutOfOrderPushesAreAppliedInTimeOrder) {
-  Scene s = make_scene(2, 3);
-  Truth truth = initial_truth(s);
-  std::unique_ptr<Tracker> a, b;
-  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &a));
-  ASSERT_TRUE(Tracker::create(s.rig, TrackerConfig(), &b));
-  start_from(*a, nullptr, s, truth, 0.01, 0.1);
-  start_from(*b, nullptr, s, truth, 0.01, 0.1);
-  std::mt19937_64 rng(8);
-  std::vector<RangeMeasurement> all;
-  for (int f = 1; f <= 12; ++f) {
-    step_truth(&truth, 1.0, 0.01, rng);
-    const auto ms = all_ranges(s, truth, f * 0.01, 0.002, rng);
-    all.insert(all.end(), ms.begin(), ms.end());
+  // The aggregate structure's scalar updates take the ranges in time order: bitwise the same
+  // result. A decoupled step is one batch, summed in queue order: the same up to rounding.
+  for (Structure structure : {Structure::Aggregate, Structure::Decoupled}) {
+    Scene s = make_scene(2, 3);
+    Truth truth = initial_truth(s);
+    TrackerConfig c;
+    c.structure = structure;
+    std::unique_ptr<Tracker> a, b;
+    ASSERT_TRUE(Tracker::create(s.rig, c, &a));
+    ASSERT_TRUE(Tracker::create(s.rig, c, &b));
+    start_from(*a, nullptr, s, truth, 0.01, 0.1);
+    start_from(*b, nullptr, s, truth, 0.01, 0.1);
+    std::mt19937_64 rng(8);
+    std::vector<RangeMeasurement> all;
+    for (int f = 1; f <= 12; ++f) {
+      step_truth(&truth, 1.0, 0.01, rng);
+      const auto ms = all_ranges(s, truth, f * 0.01, 0.002, rng);
+      all.insert(all.end(), ms.begin(), ms.end());
+    }
+    for (const auto& m : all) a->push_range(m);
+    std::vector<RangeMeasurement> shuffled = all;
+    std::stable_sort(shuffled.begin(), shuffled.end(),
+                     [](const auto& l, const auto& r) { return l.time > r.time; });  // newest first
+    for (const auto& m : shuffled) b->push_range(m);
+    ASSERT_TRUE(a->advance(0.12));
+    ASSERT_TRUE(b->advance(0.12));
+    EXPECT_EQ(a->diagnostics().used, b->diagnostics().used);
+    if (structure == Structure::Aggregate) {
+      EXPECT_EQ(a->state(), b->state());
+      EXPECT_EQ(a->covariance(), b->covariance());
+    } else {
+      EXPECT_TRUE(a->state().isApprox(b->state(), 1e-12));
+      EXPECT_TRUE(a->covariance().isApprox(b->covariance(), 1e-10));
+    }
   }
-  for (const auto& m : all) a->push_range(m);
-  std::vector<RangeMeasurement> shuffled = all;
-  std::stable_sort(shuffled.begin(), shuffled.end(),
-                   [](const auto& l, const auto& r) { return l.time > r.time; });  // newest first
-  for (const auto& m : shuffled) b->push_range(m);
-  a->advance(0.12);
-  b->advance(0.12);
-  EXPECT_EQ(a->state(), b->state());
-  EXPECT_EQ(a->covariance(), b->covariance());
 }
 
 // ---- bad input --------------------------------------------------------------------------------

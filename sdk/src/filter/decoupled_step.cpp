@@ -101,6 +101,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
   diag_.nis_sum += nis;
   UserBlock& b = blocks_[static_cast<size_t>(user)];
   b.touched = true;
+  if (q.m.time != t_step) b.velocity_info = true;
   const Eigen::Index la = 6 * self - b.offset;
   const Node& far_end = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
   const bool inter = far_end.body >= 0 && same < 0;
@@ -169,6 +170,7 @@ void Tracker::accumulate_fix(const QueuedFix& q) {
   b.info.block<6, 6>(l, l).noalias() += H.transpose() * Rinv * H;
   b.g.segment<6>(l).noalias() += H.transpose() * (Rinv * y);
   b.touched = true;
+  if (d != 0.0) b.velocity_info = true;
   ++diag_.used;
   ++diag_.total_used;
   diag_.nis_sum += nis3 / 3.0;
@@ -228,8 +230,22 @@ void Tracker::marginalise_references(UserBlock& b) {
         Me.triangularView<Eigen::Lower>().transpose().solveInPlace<Eigen::OnTheRight>(G);
         ge = Le.triangularView<Eigen::Lower>().transpose() * ge;
         Me.triangularView<Eigen::Lower>().solveInPlace(ge);
-        b.info.noalias() -= G * G.transpose();
         b.g.noalias() -= G * ge;
+        if (b.velocity_info) {
+          b.info.selfadjointView<Eigen::Lower>().rankUpdate(G, -1.0);  // lower triangle only
+        } else {
+          // Only the position rows of G are non-zero: update that part of Lambda alone.
+          // Compact those rows to the top in place (row r takes row 6 (r / 3) + r % 3 >= r).
+          const Eigen::Index kp = b.size / 2;
+          for (Eigen::Index r = 0; r < kp; ++r) G.row(r) = G.row(6 * (r / 3) + r % 3);
+          auto Gp = G.topRows(kp);
+          auto& GGt = b.info_pp;
+          GGt.setZero();
+          GGt.selfadjointView<Eigen::Lower>().rankUpdate(Gp);
+          for (Eigen::Index j = 0; j < kp; ++j) {
+            for (Eigen::Index i = j; i < kp; ++i) b.info(6 * (i / 3) + i % 3, 6 * (j / 3) + j % 3) -= GGt(i, j);
+          }
+        }
       }
     }
     if (!ok) b.update_failed = true;
@@ -242,6 +258,11 @@ void Tracker::marginalise_references(UserBlock& b) {
 void Tracker::batch_update(UserBlock& b) {
   if (!b.touched) return;
   b.touched = false;
+  if (!b.velocity_info) {
+    batch_update_positions(b);
+    return;
+  }
+  b.velocity_info = false;
   b.coords.clear();
   const int first = static_cast<int>(b.offset / 6);
   for (Eigen::Index i = 0; i < b.size / 6; ++i) {
@@ -254,13 +275,14 @@ void Tracker::batch_update(UserBlock& b) {
   auto M = b.M.topLeftCorner(k, k);
   auto W = b.W.topLeftCorner(k, k);
   auto g = b.tmp.head(k);
+  // Lambda is kept in its lower triangle (coords ascend, so ci >= cj for i >= j).
   for (Eigen::Index j = 0; j < k; ++j) {
     const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
     g(j) = b.g(cj);
-    for (Eigen::Index i = 0; i < k; ++i) {
+    for (Eigen::Index i = j; i < k; ++i) {
       const Eigen::Index ci = b.coords[static_cast<size_t>(i)];
-      L(i, j) = b.P(ci, cj);
-      M(i, j) = b.info(ci, cj);
+      L(i, j) = L(j, i) = b.P(ci, cj);
+      M(i, j) = M(j, i) = b.info(ci, cj);
     }
   }
   // L L^T = P- (in place, lower triangle).
@@ -268,6 +290,7 @@ void Tracker::batch_update(UserBlock& b) {
   Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> pllt(Lref);
   if (pllt.info() != Eigen::Success) {
     b.update_failed = true;
+    clear_information(b);
     return;
   }
   // M <- I + L^T Lambda L, factorised in place as Lm Lm^T.
@@ -278,12 +301,14 @@ void Tracker::batch_update(UserBlock& b) {
   Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(Mref);
   if (mllt.info() != Eigen::Success) {
     b.update_failed = true;
+    clear_information(b);
     return;
   }
-  // W <- L Lm^-T, then P+ = W W^T.
+  // W <- L Lm^-T, then P+ = W W^T (lower triangle).
   W = L.triangularView<Eigen::Lower>();
   M.triangularView<Eigen::Lower>().transpose().solveInPlace<Eigen::OnTheRight>(W);
-  M.noalias() = W * W.transpose();
+  M.triangularView<Eigen::Lower>().setZero();
+  M.selfadjointView<Eigen::Lower>().rankUpdate(W);
   for (Eigen::Index j = 0; j < k; ++j) {
     const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
     for (Eigen::Index i = j; i < k; ++i) {
@@ -295,8 +320,97 @@ void Tracker::batch_update(UserBlock& b) {
   auto dx = W.col(0);  // W is free now; reuse its first column as the increment
   dx.noalias() = M.selfadjointView<Eigen::Lower>() * g;
   for (Eigen::Index i = 0; i < k; ++i) x_(b.offset + b.coords[static_cast<size_t>(i)]) += dx(i);
+  clear_information(b);
+}
+
+void Tracker::clear_information(UserBlock& b) {
+  b.velocity_info = false;
   b.info.setZero();
   b.g.setZero();
+}
+
+void Tracker::batch_update_positions(UserBlock& b) {
+  // Every range and fix of the step was at the step time: H, and so Lambda and g, touch the
+  // positions only. Order the states [p; v]; with P- = [Ppp Ppv; Pvp Pvv], Lp Lp^T = Ppp,
+  // C = Pvp Lp^-T, Lm Lm^T = I + Lp^T Lambda_pp Lp, Wp = Lp Lm^-T and Wv = C Lm^-T, the update
+  // of the full square-root form (its Cholesky factor is [Lp 0; C Ls]) is
+  //   P+pp = Wp Wp^T,  P+vp = Wv Wp^T,  P+vv = (Pvv - C C^T) + Wv Wv^T,  x+ = x- + P+[:, p] g_p:
+  // the same posterior from factorisations of half the size (about a quarter of the work).
+  b.coords.clear();
+  const int first = static_cast<int>(b.offset / 6);
+  for (Eigen::Index i = 0; i < b.size / 6; ++i) {
+    if (!initialised_[static_cast<size_t>(first + i)]) continue;
+    for (Eigen::Index k = 0; k < 3; ++k) b.coords.push_back(6 * i + k);  // position coordinates
+  }
+  const Eigen::Index kp = static_cast<Eigen::Index>(b.coords.size());
+  if (kp == 0) {
+    clear_information(b);
+    return;
+  }
+  auto Lp = b.L.block(0, 0, kp, kp);
+  auto C = b.L.block(kp, 0, kp, kp);
+  auto S = b.L.block(kp, kp, kp, kp);
+  auto Mp = b.M.block(0, 0, kp, kp);
+  auto Wp = b.W.block(0, 0, kp, kp);
+  auto Pvp = b.W.block(kp, 0, kp, kp);
+  auto gp = b.tmp.head(kp);
+  for (Eigen::Index j = 0; j < kp; ++j) {
+    const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
+    gp(j) = b.g(cj);
+    for (Eigen::Index i = 0; i < kp; ++i) {
+      const Eigen::Index ci = b.coords[static_cast<size_t>(i)];
+      Lp(i, j) = b.P(ci, cj);
+      C(i, j) = b.P(ci + 3, cj);
+      S(i, j) = b.P(ci + 3, cj + 3);
+      Mp(i, j) = i >= j ? b.info(ci, cj) : b.info(cj, ci);
+    }
+  }
+  Eigen::Ref<Eigen::MatrixXd> lp_ref(Lp);
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> pllt(lp_ref);
+  if (pllt.info() != Eigen::Success) {
+    b.update_failed = true;
+    clear_information(b);
+    return;
+  }
+  const auto lp = Lp.triangularView<Eigen::Lower>();
+  lp.transpose().solveInPlace<Eigen::OnTheRight>(C);         // C = Pvp Lp^-T
+  S.selfadjointView<Eigen::Lower>().rankUpdate(C, -1.0);      // Pvv - C C^T, lower
+  Wp.noalias() = Mp * lp;
+  Mp.noalias() = lp.transpose() * Wp;
+  Mp.diagonal().array() += 1.0;
+  Eigen::Ref<Eigen::MatrixXd> mp_ref(Mp);
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(mp_ref);
+  if (mllt.info() != Eigen::Success) {
+    b.update_failed = true;
+    clear_information(b);
+    return;
+  }
+  Wp = lp;
+  Mp.triangularView<Eigen::Lower>().transpose().solveInPlace<Eigen::OnTheRight>(Wp);
+  Mp.triangularView<Eigen::Lower>().transpose().solveInPlace<Eigen::OnTheRight>(C);  // Wv
+  Pvp.noalias() = C * Wp.transpose();
+  S.selfadjointView<Eigen::Lower>().rankUpdate(C);            // P+vv, lower
+  Mp.triangularView<Eigen::Lower>().setZero();
+  Mp.selfadjointView<Eigen::Lower>().rankUpdate(Wp);          // P+pp, lower
+  for (Eigen::Index j = 0; j < kp; ++j) {
+    const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
+    for (Eigen::Index i = 0; i < kp; ++i) {
+      const Eigen::Index ci = b.coords[static_cast<size_t>(i)];
+      b.P(ci + 3, cj) = b.P(cj, ci + 3) = Pvp(i, j);
+      if (i < j) continue;
+      b.P(ci, cj) = b.P(cj, ci) = Mp(i, j);
+      b.P(ci + 3, cj + 3) = b.P(cj + 3, ci + 3) = S(i, j);
+    }
+  }
+  auto dxp = b.W.col(kp).head(kp), dxv = b.W.col(kp + 1).head(kp);  // free columns of W
+  dxp.noalias() = Mp.selfadjointView<Eigen::Lower>() * gp;
+  dxv.noalias() = Pvp * gp;
+  for (Eigen::Index i = 0; i < kp; ++i) {
+    const Eigen::Index ci = b.offset + b.coords[static_cast<size_t>(i)];
+    x_(ci) += dxp(i);
+    x_(ci + 3) += dxv(i);
+  }
+  clear_information(b);
 }
 
 void Tracker::choose_reference_users() {
@@ -388,28 +502,34 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
     // H P H^T / R (paper 3.3, the diagonal of S ./ R). Ranking within a kind keeps the balance
     // between the anchoring ranges and the body ones: ranked all together, the ranges between two
     // uncertain ends always win and the anchors that fix the room frame are the ones dropped.
-    std::sort(candidates_.begin(), candidates_.end(), [](const Candidate& l, const Candidate& r) {
-      if (l.user != r.user) return l.user < r.user;
+    // Buckets by (user, kind) in one counting pass, then a selection (not a sort) in each: the
+    // kept set is the same, since the order (score, then queue position) is total.
+    std::fill(bucket_start_.begin(), bucket_start_.end(), 0u);
+    for (const Candidate& c : candidates_) ++bucket_start_[static_cast<size_t>(c.user) + 1];
+    for (size_t k = 1; k < bucket_start_.size(); ++k) bucket_start_[k] += bucket_start_[k - 1];
+    bucketed_.resize(candidates_.size());
+    std::copy(bucket_start_.begin(), bucket_start_.end() - 1, bucket_fill_.begin());
+    for (const Candidate& c : candidates_) bucketed_[bucket_fill_[static_cast<size_t>(c.user)]++] = c;
+    auto better = [](const Candidate& l, const Candidate& r) {
       if (l.score != r.score) return l.score > r.score;
       if (l.index != r.index) return l.index < r.index;
       return l.side < r.side;
-    });
-    size_t begin = 0;
-    while (begin < candidates_.size()) {
-      size_t end = begin;
-      while (end < candidates_.size() && candidates_[end].user == candidates_[begin].user) ++end;
-      const size_t n = end - begin;
+    };
+    for (size_t k = 0; k + 1 < bucket_start_.size(); ++k) {
+      const auto first = bucketed_.begin() + bucket_start_[k], last = bucketed_.begin() + bucket_start_[k + 1];
+      const size_t n = static_cast<size_t>(last - first);
+      if (n == 0) continue;
       size_t keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(n)));
       keep = std::min(std::max<size_t>(keep, 1), n);
-      for (size_t j = begin; j < end; ++j) {
-        const Candidate& c = candidates_[j];
-        if (j < begin + keep) {
+      if (keep < n) std::nth_element(first, first + static_cast<std::ptrdiff_t>(keep - 1), last, better);
+      for (size_t j = 0; j < n; ++j) {
+        const Candidate& c = first[static_cast<std::ptrdiff_t>(j)];
+        if (j < keep) {
           accumulate_side(ranges_[c.index], c.side, t);
         } else {
           done_[c.index] |= kDeselected;
         }
       }
-      begin = end;
     }
   }
   for (size_t i = r_begin; i < r_end; ++i) {

@@ -121,6 +121,7 @@ Status Tracker::init_storage() {
       b.size = 6 * user_count_[u];
       b.P = Eigen::MatrixXd::Zero(b.size, b.size);
       b.info = b.L = b.M = b.W = b.P;
+      b.info_pp = Eigen::MatrixXd::Zero(b.size / 2, b.size / 2);
       b.g = b.tmp = Eigen::VectorXd::Zero(b.size);
       b.coords.reserve(static_cast<size_t>(b.size));
       b.refs.resize(users.size());
@@ -136,6 +137,9 @@ Status Tracker::init_storage() {
       }
     }
     candidates_.reserve(2 * static_cast<size_t>(config_.max_pending));
+    bucketed_.reserve(2 * static_cast<size_t>(config_.max_pending));
+    bucket_start_.assign(3 * users.size() + 1, 0u);
+    bucket_fill_.assign(3 * users.size(), 0u);
     reference_allowed_.assign(users.size() * users.size(), 1);
     user_distance_.reserve(users.size());
     user_centre_.assign(users.size(), Vec3::Zero());
@@ -168,6 +172,11 @@ int Tracker::body_index(uint32_t id) const {
 // ---- validation and queueing --------------------------------------------------------------------
 
 Status Tracker::check_range(const RangeMeasurement& m) const {
+  int a = -1, b = -1;
+  return check_range(m, &a, &b);
+}
+
+Status Tracker::check_range(const RangeMeasurement& m, int* node_from, int* node_to) const {
   if (!std::isfinite(m.time) || !std::isfinite(m.range) || !std::isfinite(m.sigma)) {
     return {COMOCAP_ERROR_NOT_FINITE, "range " + id_str(m.from) + "-" + id_str(m.to) +
                                           ": time, range and sigma must be finite"};
@@ -182,6 +191,8 @@ Status Tracker::check_range(const RangeMeasurement& m) const {
                                              std::to_string(m.sigma) + " m is outside [1e-6, 10] m"};
   }
   const int a = rig_.transceiver_index(m.from), b = rig_.transceiver_index(m.to);
+  *node_from = a;
+  *node_to = b;
   if (a < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "range names transceiver " + id_str(m.from) + ", which the rig does not have"};
   if (b < 0) return {COMOCAP_ERROR_UNKNOWN_ID, "range names transceiver " + id_str(m.to) + ", which the rig does not have"};
   if (a == b) return {COMOCAP_ERROR_SELF_PAIR, "range from transceiver " + id_str(m.from) + " to itself"};
@@ -199,7 +210,8 @@ Status Tracker::check_range(const RangeMeasurement& m) const {
 }
 
 Status Tracker::push_range(const RangeMeasurement& m) {
-  Status s = check_range(m);
+  int a = -1, b = -1;
+  Status s = check_range(m, &a, &b);
   if (!s) {
     ++refused_since_advance_;
     return s;
@@ -209,7 +221,7 @@ Status Tracker::push_range(const RangeMeasurement& m) {
     return {COMOCAP_ERROR_QUEUE_FULL, "pending range queue is full (" +
                                           std::to_string(config_.max_pending) + "); call advance"};
   }
-  QueuedRange q{m, seq_++, rig_.transceiver_index(m.from), rig_.transceiver_index(m.to)};
+  QueuedRange q{m, seq_++, a, b};
   if (q.m.flags & kRangeFlagDefaultSigma) q.m.sigma = config_.default_range_sigma;
   ranges_.push_back(q);
   return Status::ok();
@@ -295,6 +307,14 @@ void Tracker::init_body(int body, const Vec3& p, const Vec3& v, double p_sigma, 
 
 // ---- the filter ------------------------------------------------------------------------------
 
+void Tracker::sort_ranges_by_time(size_t from) {
+  auto earlier = [](const QueuedRange& l, const QueuedRange& r) {
+    return l.m.time < r.m.time || (l.m.time == r.m.time && l.seq < r.seq);
+  };
+  const auto first = ranges_.begin() + static_cast<std::ptrdiff_t>(from);
+  if (!std::is_sorted(first, ranges_.end(), earlier)) std::sort(first, ranges_.end(), earlier);
+}
+
 Status Tracker::advance(double t) {
   if (!std::isfinite(t)) return {COMOCAP_ERROR_NOT_FINITE, "advance time must be finite"};
   if (std::isfinite(time_) && t < time_) {
@@ -308,31 +328,56 @@ Status Tracker::advance(double t) {
   diag_.refused_invalid = refused_since_advance_;
   refused_since_advance_ = 0;
 
-  auto by_time = [](const auto& l, const auto& r) {
-    return l.m.time < r.m.time || (l.m.time == r.m.time && l.seq < r.seq);
-  };
   auto fix_by_time = [](const QueuedFix& l, const QueuedFix& r) {
     return l.f.time < r.f.time || (l.f.time == r.f.time && l.seq < r.seq);
   };
-  std::sort(ranges_.begin(), ranges_.end(), by_time);
-  std::sort(fixes_.begin(), fixes_.end(), fix_by_time);
+  // The scalar updates of the aggregate structure are sequential: they take the ranges in time
+  // order. A decoupled step is one batch linearised at its prediction, so only which step a range
+  // falls in matters; there the steps are cut out of the unsorted queue by partitioning, which is
+  // linear where a sort is not (a broadcast's receptions arrive scattered over tens of ms). Many
+  // small steps (distinct times, no group window) would make that quadratic, so after a few the
+  // rest of the queue is sorted after all. Both ways cut the same steps.
+  constexpr int kPartitionedSteps = 4;
+  bool sorted = !decoupled();
+  if (sorted) sort_ranges_by_time(0);
+  if (!std::is_sorted(fixes_.begin(), fixes_.end(), fix_by_time)) {
+    std::sort(fixes_.begin(), fixes_.end(), fix_by_time);
+  }
   if (!std::isfinite(time_)) {
     // First advance: the clock starts at the earliest queued measurement (or t).
     time_ = t;
-    if (!ranges_.empty()) time_ = std::min(time_, ranges_.front().m.time);
+    for (const QueuedRange& q : ranges_) time_ = std::min(time_, q.m.time);
     if (!fixes_.empty()) time_ = std::min(time_, fixes_.front().f.time);
   }
 
   size_t ri = 0, fi = 0;
   const size_t rn = ranges_.size(), fn = fixes_.size();
-  while (true) {
-    const double rt = ri < rn && ranges_[ri].m.time <= t ? ranges_[ri].m.time : kNaN;
+  for (int step = 0;; ++step) {
+    if (!sorted && step == kPartitionedSteps) {
+      sort_ranges_by_time(ri);
+      sorted = true;
+    }
+    double rt = kNaN;
+    if (sorted) {
+      if (ri < rn && ranges_[ri].m.time <= t) rt = ranges_[ri].m.time;
+    } else {
+      for (size_t i = ri; i < rn; ++i) {
+        const double ti = ranges_[i].m.time;
+        if (ti <= t && !(ti >= rt)) rt = ti;  // the earliest due (NaN compares false)
+      }
+    }
     const double ft = fi < fn && fixes_[fi].f.time <= t ? fixes_[fi].f.time : kNaN;
     if (std::isnan(rt) && std::isnan(ft)) break;
     const double start = std::isnan(rt) ? ft : (std::isnan(ft) ? rt : std::min(rt, ft));
     const double end = start + config_.group_window;
     size_t re = ri, fe = fi;
-    while (re < rn && ranges_[re].m.time <= end && ranges_[re].m.time <= t) ++re;
+    auto in_step = [end, t](const QueuedRange& q) { return q.m.time <= end && q.m.time <= t; };
+    if (sorted) {
+      while (re < rn && in_step(ranges_[re])) ++re;
+    } else {
+      re = static_cast<size_t>(std::partition(ranges_.begin() + static_cast<std::ptrdiff_t>(ri), ranges_.end(), in_step) -
+                               ranges_.begin());
+    }
     while (fe < fn && fixes_[fe].f.time <= end && fixes_[fe].f.time <= t) ++fe;
     // Measurements older than the tracker time (within the tolerance) are applied at its time.
     process_step(ri, re, fi, fe, std::max(start, time_));
@@ -412,6 +457,7 @@ void Tracker::process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t 
       const int self = side == 0 ? q.a : q.b, other = side == 0 ? q.b : q.a;
       const int body = node_[static_cast<size_t>(self)].body;
       if (body < 0 || initialised_[static_cast<size_t>(body)] || !node_known(other)) continue;
+      if (init_time_(body, other) > q.m.time) continue;  // keep the latest (NaN: none yet)
       init_range_(body, other) = q.m.range;
       init_time_(body, other) = q.m.time;
     }

@@ -146,10 +146,14 @@ class Tracker {
     std::vector<ReferenceTerms> refs;  // by user index (own index unused)
     Eigen::Index offset = 0, size = 0;  // into x_
     Eigen::MatrixXd P, info, L, M, W;
+    Eigen::MatrixXd info_pp;  // workspace: a reference's information on the positions
     Eigen::VectorXd g, tmp;
     std::vector<Eigen::Index> coords;   // local coordinates of initialised transceivers
     bool touched = false;
     bool update_failed = false;
+    // Some range or fix of this step was taken away from the step time, so its H has velocity
+    // terms; otherwise Lambda touches positions only and the update takes the short path.
+    bool velocity_info = false;
   };
   // One candidate side of a range for a user in the decoupled step.
   struct Candidate {
@@ -160,6 +164,9 @@ class Tracker {
   };
 
   Tracker(const Rig& rig, const TrackerConfig& config);
+  void sort_ranges_by_time(size_t from);  // ranges_[from..) in time order
+  // check_range, also giving the rig indices of both ends (valid when it succeeds).
+  Status check_range(const RangeMeasurement& m, int* node_from, int* node_to) const;
   void process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t);
   // Linearises one side of a range at the prediction; false when it cannot be used.
   bool linearise_side(const QueuedRange& q, int side, double t_step, Eigen::Matrix<double, 12, 1>* h,
@@ -168,6 +175,8 @@ class Tracker {
   void accumulate_side(const QueuedRange& q, int side, double t_step);
   void accumulate_fix(const QueuedFix& q);
   void batch_update(UserBlock& b);
+  void batch_update_positions(UserBlock& b);
+  void clear_information(UserBlock& b);  // after a step, whether it was applied or not
   void marginalise_references(UserBlock& b);
   void choose_reference_users();
   Mat3 position_covariance(int body) const;
@@ -203,7 +212,8 @@ class Tracker {
   std::vector<QueuedFix> fixes_;
   std::vector<unsigned char> done_;         // scratch per range in a step
   std::vector<std::pair<double, uint32_t>> scores_;  // scratch for selection
-  std::vector<Candidate> candidates_;                // scratch for decoupled selection
+  std::vector<Candidate> candidates_, bucketed_;     // scratch for decoupled selection
+  std::vector<uint32_t> bucket_start_, bucket_fill_; // candidates per (user, kind)
   std::vector<UserBlock> blocks_;                    // decoupled structure only
   std::vector<unsigned char> reference_allowed_;     // [target x user], ms-comocap's nearest users
   std::vector<std::pair<double, int>> user_distance_;  // scratch
