@@ -54,18 +54,23 @@ void measurements_for_cycle(const Workload& w, const Room& room, int cycle, std:
 struct FastResult {
   double cycle_us_median = 0, realtime_factor = 0, measurements_per_s = 0, rms_mm = 0;
   double wall_s = 0, simulated_s = 0;
+  double kept_share = 1.0;  // ranges used / (used + deselected)
   int cycles = 0;
   std::vector<Eigen::VectorXd> estimates;  // per cycle, for the comparison with joint
+  Eigen::VectorXd final_state;
 };
 
 // One workload through filter::Tracker in the given covariance structure (joint ignores it).
 FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool keep_estimates,
-                    Structure structure = Structure::Decoupled) {
+                    Structure structure = Structure::Decoupled, unsigned threads = 0,
+                    double selection_fraction = 2.0 / 3.0) {
   Room room = make_room(w.users, w.anchors);
   filter::TrackerConfig c;
   c.method = method;
   c.structure = structure;
   c.group_window = w.broadcast ? kCycle : 0.0;
+  c.threads = threads;
+  c.selection_fraction = selection_fraction;
   c.max_pending = 1u << 20;
   std::unique_ptr<filter::Tracker> t;
   Status s = filter::Tracker::create(room.rig, c, &t);
@@ -80,6 +85,7 @@ FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool
   FastResult r;
   double sq = 0.0;
   long n = 0, total_measurements = 0;
+  double used = 0.0, deselected = 0.0;
   const int cycles = static_cast<int>(std::lround(w.duration_s / kCycle));
   for (int k = 0; k < cycles; ++k) {
     measurements_for_cycle(w, room, k, rng, &ms);
@@ -88,6 +94,8 @@ FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool
     t->advance((k + 1) * kCycle);
     const double us = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
     cycle_us.push_back(us);
+    used += static_cast<double>(t->diagnostics().used);
+    deselected += static_cast<double>(t->diagnostics().deselected);
     r.wall_s += us * 1e-6;
     total_measurements += static_cast<long>(ms.size());
     ++r.cycles;
@@ -101,6 +109,8 @@ FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool
     if (keep_estimates) r.estimates.push_back(t->state());
     if (r.wall_s > wall_budget_s) break;
   }
+  r.final_state = t->state();
+  r.kept_share = used / std::max(1.0, used + deselected);
   r.simulated_s = r.cycles * kCycle;
   r.cycle_us_median = median(cycle_us);
   r.realtime_factor = r.simulated_s / r.wall_s;
@@ -334,7 +344,44 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
                   dense_estimated ? "~" : " ", dense_us / r.cycle_us_median, r.realtime_factor, r.rms_mm, vs_joint);
       std::fflush(stdout);
     }
+    if (w.broadcast && cores > 1) {
+      // The same ms-comocap run on worker threads (one per core): the users' updates of a step
+      // are split across them. Same cycles (no wall budget cut), so the states must be identical.
+      Workload fixed = w;
+      const unsigned threads = std::min(cores, 4u);
+      FastResult one = run_fast(fixed, Method::MsComocap, 1e9, false);
+      FastResult many = run_fast(fixed, Method::MsComocap, 1e9, false, Structure::Decoupled, threads);
+      const bool identical = one.cycles == many.cycles && one.final_state == many.final_state;
+      nlohmann::json j{{"name", w.name},
+                       {"method", "ms-comocap"},
+                       {"threads", threads},
+                       {"cycle_us_median_one_thread", one.cycle_us_median},
+                       {"cycle_us_median", many.cycle_us_median},
+                       {"realtime_factor_one_thread", one.realtime_factor},
+                       {"realtime_factor", many.realtime_factor},
+                       {"speedup_vs_one_thread", one.cycle_us_median / many.cycle_us_median},
+                       {"identical_to_one_thread", identical}};
+      out["threaded"].push_back(j);
+      std::printf("%-8s %-11s %5d %10.0f %12.1f %14s %9s %10.2f  (%u threads: %.2f x one thread's %.1f us; results %s)\n",
+                  w.name.c_str(), "ms-comocap", w.users, many.measurements_per_s, many.cycle_us_median, "-", "-",
+                  many.realtime_factor, threads, one.cycle_us_median / many.cycle_us_median, one.cycle_us_median,
+                  identical ? "identical" : "DIFFER");
+      std::fflush(stdout);
+    }
     if (w.name == "paper") {
+      // ms-comocap's accuracy against the share of ranges it keeps (the paper keeps 2/3): what
+      // the selection costs, next to the information it leaves out.
+      for (double fraction : {0.5, 2.0 / 3.0, 0.8, 0.9, 0.95, 1.0}) {
+        FastResult r = run_fast(w, Method::MsComocap, 60.0, false, Structure::Decoupled, 0, fraction);
+        out["selection_fraction"].push_back({{"fraction", fraction},
+                                             {"cycle_us_median", r.cycle_us_median},
+                                             {"kept_share", r.kept_share},
+                                             {"rms_mm", r.rms_mm},
+                                             {"rms_ratio_to_joint", r.rms_mm / joint.rms_mm}});
+        std::printf("%-8s %-11s %5d %10.0f %12.1f %14s %9s %10.2f %8.3f  (fraction %.2f keeps %.0f %% of the ranges: %+.1f %% rms vs joint)\n",
+                    w.name.c_str(), "ms-comocap", w.users, r.measurements_per_s, r.cycle_us_median, "-", "-",
+                    r.realtime_factor, r.rms_mm, fraction, 100.0 * r.kept_share, 100.0 * (r.rms_mm / joint.rms_mm - 1.0));
+      }
       // The paper's own covariance structure (aggregate, scalar updates), for comparison.
       for (Method m : {Method::Comocap, Method::MsComocap}) {
         FastResult r = run_fast(w, m, 60.0, false, Structure::Aggregate);
