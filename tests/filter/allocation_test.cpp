@@ -2,6 +2,7 @@
 // watches push + advance after a warm-up, for every method and structure.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -31,10 +32,15 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace comocap::filter {
 namespace {
 
-class NoAllocation : public ::testing::TestWithParam<std::tuple<Method, Structure, uint32_t>> {};
+// How the ranges of a frame are stamped: all at the frame time (one step, positions only), or
+// spread over the frame and pushed out of order, grouped into one step (the full update) or each
+// its own step (the queue is partitioned, then sorted).
+enum class Stamps { kFrameTime, kSpreadGrouped, kSpreadEach };
+
+class NoAllocation : public ::testing::TestWithParam<std::tuple<Method, Structure, uint32_t, Stamps>> {};
 
 TEST_P(NoAllocation, AfterWarmUp) {
-  const auto [method, structure, threads] = GetParam();
+  const auto [method, structure, threads, stamps] = GetParam();
   testing::Scene s = testing::make_scene(3, 13, 4);
   testing::Truth truth = testing::initial_truth(s);
   TrackerConfig c;
@@ -42,6 +48,8 @@ TEST_P(NoAllocation, AfterWarmUp) {
   c.structure = structure;
   c.threads = threads;
   c.process_noise_q = 1.0;
+  c.max_reference_users = 1;  // ms-comocap chooses its reference users (3 users here)
+  c.group_window = stamps == Stamps::kSpreadGrouped ? 0.01 : 0.0;
   std::unique_ptr<Tracker> t;
   ASSERT_TRUE(Tracker::create(s.rig, c, &t));
   std::mt19937_64 rng(3);
@@ -50,6 +58,11 @@ TEST_P(NoAllocation, AfterWarmUp) {
   for (int f = 1; f <= 60; ++f) {
     testing::step_truth(&truth, 1.0, 0.01, rng);
     frames.push_back(testing::all_ranges(s, truth, f * 0.01, 0.002, rng));
+    if (stamps != Stamps::kFrameTime) {
+      auto& ms = frames.back();
+      for (size_t i = 0; i < ms.size(); ++i) ms[i].time -= 1e-4 * static_cast<double>((i * 37) % 50);
+      std::shuffle(ms.begin(), ms.end(), rng);
+    }
     PositionFix fix;
     fix.time = f * 0.01;
     fix.transceiver = s.body_ids[0];
@@ -79,13 +92,17 @@ TEST_P(NoAllocation, AfterWarmUp) {
 
 INSTANTIATE_TEST_SUITE_P(
     Methods, NoAllocation,
-    ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate, 0u),
-                      std::make_tuple(Method::Comocap, Structure::Aggregate, 0u),
-                      std::make_tuple(Method::MsComocap, Structure::Aggregate, 0u),
-                      std::make_tuple(Method::Comocap, Structure::Decoupled, 0u),
-                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u),
-                      std::make_tuple(Method::EnvOnly, Structure::Decoupled, 0u),
-                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u)));
+    ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate, 0u, Stamps::kFrameTime),
+                      std::make_tuple(Method::Comocap, Structure::Aggregate, 0u, Stamps::kFrameTime),
+                      std::make_tuple(Method::MsComocap, Structure::Aggregate, 0u, Stamps::kFrameTime),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 0u, Stamps::kFrameTime),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kFrameTime),
+                      std::make_tuple(Method::EnvOnly, Structure::Decoupled, 0u, Stamps::kFrameTime),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kFrameTime),
+                      std::make_tuple(Method::Joint, Structure::Aggregate, 0u, Stamps::kSpreadEach),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kSpreadGrouped),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kSpreadEach),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kSpreadGrouped)));
 
 }  // namespace
 }  // namespace comocap::filter
