@@ -40,10 +40,12 @@ TEST(Rig, MalformedFilesNameTheProblem) {
       {R"({"users": [{"name": "x", "transceivers": []}]})", COMOCAP_ERROR_PARSE, "users[0]"},
       {R"({"users": [{"id": -4, "transceivers": []}]})", COMOCAP_ERROR_PARSE, "users[0]"},
       {R"({"users": [{"id": 1}]})", COMOCAP_ERROR_PARSE, "transceivers"},
-      {R"({"users": [{"id": 1, "transceivers": [{"id": 5}, {"id": 5}]}]})", COMOCAP_ERROR_DUPLICATE_ID, "5"},
+      {R"({"users": [{"id": 1, "transceivers": [{"id": 5}, {"id": 5}]}]})", COMOCAP_ERROR_DUPLICATE_ID, "users[0].transceivers[1]"},
+      {R"({"users": [{"id": 1, "transceivers": []}, {"id": 1, "transceivers": []}]})", COMOCAP_ERROR_DUPLICATE_ID, "users[1]"},
+      {R"({"users": [{"id": 1, "transceivers": [{"id": 5}]}], "environment": [{"id": 5, "position": [0, 1, 2]}]})", COMOCAP_ERROR_DUPLICATE_ID, "environment[0]"},
       {R"({"users": [], "environment": [{"id": 9, "position": [0, 1]}]})", COMOCAP_ERROR_PARSE, "environment[0]"},
       {R"({"users": [], "environment": [{"id": 9, "position": [0, 1, "z"]}]})", COMOCAP_ERROR_PARSE, "position"},
-      {R"({"users": [], "environment": [{"id": 9, "position": [0, 1, 2], "sigma": -1}]})", COMOCAP_ERROR_SIGMA_INVALID, "9"},
+      {R"({"users": [], "environment": [{"id": 9, "position": [0, 1, 2], "sigma": -1}]})", COMOCAP_ERROR_SIGMA_INVALID, "environment[0]"},
   };
   for (const Case& c : cases) {
     Rig rig;
@@ -51,6 +53,7 @@ TEST(Rig, MalformedFilesNameTheProblem) {
     const Status s = parse_rig_json(c.text, "bad.json", &rig);
     EXPECT_EQ(s.code(), c.code) << c.text;
     EXPECT_NE(s.message().find(c.mentions), std::string::npos) << s.message();
+    EXPECT_EQ(s.message().rfind("bad.json: ", 0), 0u) << "every message names the file: " << s.message();
     EXPECT_EQ(rig.users().size(), 1u) << "a failed parse must leave the rig as it was";
   }
 }

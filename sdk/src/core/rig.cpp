@@ -91,6 +91,12 @@ Status read_id(const nlohmann::json& j, const std::string& origin, const std::st
   return Status::ok();
 }
 
+// A rig rule broken in a file (a duplicate id, a bad sigma...): keep its code, say where.
+Status located(const std::string& origin, const std::string& where, Status s) {
+  if (s) return s;
+  return {s.code(), origin + ": " + where + ": " + s.message()};
+}
+
 }  // namespace
 
 Status parse_rig_json(const std::string& text, const std::string& origin, Rig* rig) {
@@ -109,7 +115,7 @@ Status parse_rig_json(const std::string& text, const std::string& origin, Rig* r
     COMOCAP_RETURN_IF_ERROR(read_id(ju, origin, where, &u.id));
     if (ju.contains("name") && ju["name"].is_string()) u.name = ju["name"].get<std::string>();
     uint32_t uid = u.id;
-    COMOCAP_RETURN_IF_ERROR(built.add_user(std::move(u)));
+    COMOCAP_RETURN_IF_ERROR(located(origin, where, built.add_user(std::move(u))));
     if (!ju.contains("transceivers") || !ju["transceivers"].is_array()) {
       return parse_error(origin, where + ": \"transceivers\" must be an array");
     }
@@ -121,7 +127,7 @@ Status parse_rig_json(const std::string& text, const std::string& origin, Rig* r
       COMOCAP_RETURN_IF_ERROR(read_id(jt, origin, twhere, &t.id));
       t.user = uid;
       if (jt.contains("name") && jt["name"].is_string()) t.name = jt["name"].get<std::string>();
-      COMOCAP_RETURN_IF_ERROR(built.add_transceiver(std::move(t)));
+      COMOCAP_RETURN_IF_ERROR(located(origin, twhere, built.add_transceiver(std::move(t))));
     }
   }
   if (doc.contains("environment")) {
@@ -143,7 +149,7 @@ Status parse_rig_json(const std::string& text, const std::string& origin, Rig* r
         if (!je["sigma"].is_number()) return parse_error(origin, where + ": \"sigma\" must be a number");
         t.position_sigma = je["sigma"].get<double>();
       }
-      COMOCAP_RETURN_IF_ERROR(built.add_transceiver(std::move(t)));
+      COMOCAP_RETURN_IF_ERROR(located(origin, where, built.add_transceiver(std::move(t))));
     }
   }
   *rig = std::move(built);
