@@ -320,27 +320,48 @@ TEST(Decoupled, PositionOnlyStepEqualsTheFullStep) {
 }
 
 TEST(Decoupled, WorkerThreadsGiveIdenticalResults) {
-  Scene s = make_scene(4, 4);
-  Truth truth = initial_truth(s);
-  std::unique_ptr<Tracker> a, b;
-  TrackerConfig c = config_for(Method::Comocap, 1.0, Structure::Decoupled);
-  ASSERT_TRUE(Tracker::create(s.rig, c, &a));
-  c.threads = 3;
-  ASSERT_TRUE(Tracker::create(s.rig, c, &b));
-  start_from(*a, nullptr, s, truth, 0.01, 0.1);
-  start_from(*b, nullptr, s, truth, 0.01, 0.1);
-  std::mt19937_64 rng(17);
-  for (int f = 1; f <= 40; ++f) {
-    step_truth(&truth, 1.0, 0.01, rng);
-    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) {
-      a->push_range(m);
-      b->push_range(m);
+  // Each user's sides, references and update on a worker: bitwise the same as one thread, for
+  // comocap and for ms-comocap choosing 2 of 4 reference users, with ranges at the frame time
+  // (position-only updates) and spread over a group window (full updates).
+  for (Method method : {Method::Comocap, Method::MsComocap}) {
+    for (bool spread : {false, true}) {
+      Scene s = make_scene(5, 4);
+      Truth truth = initial_truth(s);
+      std::unique_ptr<Tracker> a, b;
+      TrackerConfig c = config_for(method, 1.0, Structure::Decoupled);
+      c.max_reference_users = 2;
+      c.group_window = spread ? 0.01 : 0.0;
+      ASSERT_TRUE(Tracker::create(s.rig, c, &a));
+      c.threads = 3;
+      ASSERT_TRUE(Tracker::create(s.rig, c, &b));
+      start_from(*a, nullptr, s, truth, 0.01, 0.1);
+      start_from(*b, nullptr, s, truth, 0.01, 0.1);
+      std::mt19937_64 rng(17);
+      for (int f = 1; f <= 40; ++f) {
+        step_truth(&truth, 1.0, 0.01, rng);
+        auto ms = all_ranges(s, truth, f * 0.01, 0.002, rng);
+        for (size_t i = 0; spread && i < ms.size(); ++i) ms[i].time -= 1e-4 * static_cast<double>(i % 80);
+        for (const auto& m : ms) {
+          ASSERT_TRUE(a->push_range(m));
+          ASSERT_TRUE(b->push_range(m));
+        }
+        ASSERT_TRUE(a->advance(f * 0.01));
+        ASSERT_TRUE(b->advance(f * 0.01));
+        ASSERT_EQ(a->diagnostics().used, b->diagnostics().used);
+        ASSERT_EQ(a->diagnostics().deselected, b->diagnostics().deselected);
+        ASSERT_EQ(a->diagnostics().nis_sum, b->diagnostics().nis_sum);
+      }
+      EXPECT_GT(a->diagnostics().total_used, 0u);
+      if (method == Method::MsComocap) {
+        EXPECT_GT(a->diagnostics().deselected, 0u);
+      }
+      EXPECT_EQ(a->state(), b->state()) << method_name(method) << (spread ? " spread" : "");
+      EXPECT_EQ(a->covariance(), b->covariance()) << method_name(method) << (spread ? " spread" : "");
+      for (uint32_t user = 1; user <= 5; ++user) {
+        EXPECT_EQ(a->user_status(user).flags, b->user_status(user).flags);
+      }
     }
-    a->advance(f * 0.01);
-    b->advance(f * 0.01);
   }
-  EXPECT_EQ(a->state(), b->state());
-  EXPECT_EQ(a->covariance(), b->covariance());
 }
 
 TEST(Decoupled, CloseToJointOnTwoUsers) {

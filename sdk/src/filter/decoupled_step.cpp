@@ -84,7 +84,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
   Eigen::Matrix<double, 12, 1> h;
   int self = -1, same = -1;
   double y = 0.0, r = 0.0, hph = 0.0;
-  unsigned char& flag = done_[static_cast<size_t>(&q - ranges_.data())];
+  unsigned char& flag = side_done_[2 * static_cast<size_t>(&q - ranges_.data()) + static_cast<size_t>(side)];
   if (!linearise_side(q, side, t_step, &h, &self, &same, &y, &r, &hph)) {
     flag |= kGated;
     return;
@@ -98,8 +98,8 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
     return;
   }
   flag |= kUsed;
-  diag_.nis_sum += nis;
   UserBlock& b = blocks_[static_cast<size_t>(user)];
+  b.nis_sum += nis;
   b.touched = true;
   if (q.m.time != t_step) b.velocity_info = true;
   const Eigen::Index la = 6 * self - b.offset;
@@ -448,92 +448,90 @@ void Tracker::choose_reference_users() {
 
 void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end,
                                      double t) {
-  const size_t count = r_end - r_begin;
   std::fill(done_.begin() + static_cast<std::ptrdiff_t>(r_begin),
             done_.begin() + static_cast<std::ptrdiff_t>(r_end), 0);
+  std::fill(side_done_.begin() + 2 * static_cast<std::ptrdiff_t>(r_begin),
+            side_done_.begin() + 2 * static_cast<std::ptrdiff_t>(r_end), 0);
+  step_time_ = t;
+  for (UserBlock& b : blocks_) {
+    b.update_failed = false;
+    b.nis_sum = 0.0;
+  }
   for (size_t i = f_begin; i < f_end; ++i) accumulate_fix(fixes_[i]);
 
   const bool select = config_.method == Method::MsComocap;
   if (select) choose_reference_users();
   const size_t users = blocks_.size();
-  candidates_.clear();
-  for (size_t i = r_begin; i < r_end; ++i) {
-    const QueuedRange& q = ranges_[i];
-    const Node& na = node_[static_cast<size_t>(q.a)];
-    const Node& nb = node_[static_cast<size_t>(q.b)];
-    unsigned char& flag = done_[i];
-    if (!node_known(q.a) || !node_known(q.b)) {
-      flag |= kDeferred;
-      continue;
+  // Each range side goes to its user's list (in queue order): the body end of an environment
+  // range; one side of an intra-user range (it updates both its ends); both sides of an
+  // inter-user range (each user's filter uses it), unless ms-comocap does not take that user as
+  // a reference. Counted first, then placed, so the lists need no allocation.
+  std::fill(side_start_.begin(), side_start_.end(), 0u);
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      for (size_t u = 1; u <= users; ++u) side_start_[u] += side_start_[u - 1];
+      std::copy(side_start_.begin(), side_start_.end() - 1, side_fill_.begin());
     }
-    const bool env_link = na.body < 0 || nb.body < 0;
-    if (config_.method == Method::EnvOnly && !env_link) {
-      flag |= kDeselected;
-      continue;
-    }
-    const bool same_user = !env_link && body_[static_cast<size_t>(na.body)].user == body_[static_cast<size_t>(nb.body)].user;
-    // Sides: the body end of an environment range; one side of an intra-user range (it updates
-    // both its ends); both sides of an inter-user range (each user's filter uses it).
-    for (int side = 0; side < 2; ++side) {
-      const Node& self = side == 0 ? na : nb;
-      if (self.body < 0) continue;
-      if (same_user && side == 1) continue;
-      if (!select) {
-        accumulate_side(q, side, t);
+    for (size_t i = r_begin; i < r_end; ++i) {
+      const QueuedRange& q = ranges_[i];
+      const Node& na = node_[static_cast<size_t>(q.a)];
+      const Node& nb = node_[static_cast<size_t>(q.b)];
+      unsigned char& flag = done_[i];
+      if (!node_known(q.a) || !node_known(q.b)) {
+        flag = kDeferred;
         continue;
       }
-      const Node& far = side == 0 ? nb : na;
-      if (!env_link && !same_user &&
-          !reference_allowed_[static_cast<size_t>(body_[static_cast<size_t>(self.body)].user) * users +
-                              static_cast<size_t>(body_[static_cast<size_t>(far.body)].user)]) {
-        flag |= kDeselected;
+      const bool env_link = na.body < 0 || nb.body < 0;
+      if (config_.method == Method::EnvOnly && !env_link) {
+        flag = kDeselected;
         continue;
       }
-      Eigen::Matrix<double, 12, 1> h;
-      int bs = -1, bo = -1;
-      double y = 0.0, r = 0.0, hph = 0.0;
-      const double score = linearise_side(q, side, t, &h, &bs, &bo, &y, &r, &hph) ? hph / r : -1.0;
-      const int kind = env_link ? 0 : (same_user ? 1 : 2);
-      candidates_.push_back({body_[static_cast<size_t>(self.body)].user * 3 + kind, score, static_cast<uint32_t>(i), side});
-    }
-  }
-  if (select && !candidates_.empty()) {
-    // Per user and per kind of range (environment, intra-user, inter-user), the top fraction by
-    // H P H^T / R (paper 3.3, the diagonal of S ./ R). Ranking within a kind keeps the balance
-    // between the anchoring ranges and the body ones: ranked all together, the ranges between two
-    // uncertain ends always win and the anchors that fix the room frame are the ones dropped.
-    // Buckets by (user, kind) in one counting pass, then a selection (not a sort) in each: the
-    // kept set is the same, since the order (score, then queue position) is total.
-    std::fill(bucket_start_.begin(), bucket_start_.end(), 0u);
-    for (const Candidate& c : candidates_) ++bucket_start_[static_cast<size_t>(c.user) + 1];
-    for (size_t k = 1; k < bucket_start_.size(); ++k) bucket_start_[k] += bucket_start_[k - 1];
-    bucketed_.resize(candidates_.size());
-    std::copy(bucket_start_.begin(), bucket_start_.end() - 1, bucket_fill_.begin());
-    for (const Candidate& c : candidates_) bucketed_[bucket_fill_[static_cast<size_t>(c.user)]++] = c;
-    auto better = [](const Candidate& l, const Candidate& r) {
-      if (l.score != r.score) return l.score > r.score;
-      if (l.index != r.index) return l.index < r.index;
-      return l.side < r.side;
-    };
-    for (size_t k = 0; k + 1 < bucket_start_.size(); ++k) {
-      const auto first = bucketed_.begin() + bucket_start_[k], last = bucketed_.begin() + bucket_start_[k + 1];
-      const size_t n = static_cast<size_t>(last - first);
-      if (n == 0) continue;
-      size_t keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(n)));
-      keep = std::min(std::max<size_t>(keep, 1), n);
-      if (keep < n) std::nth_element(first, first + static_cast<std::ptrdiff_t>(keep - 1), last, better);
-      for (size_t j = 0; j < n; ++j) {
-        const Candidate& c = first[static_cast<std::ptrdiff_t>(j)];
-        if (j < keep) {
-          accumulate_side(ranges_[c.index], c.side, t);
+      const bool same_user = !env_link && body_[static_cast<size_t>(na.body)].user == body_[static_cast<size_t>(nb.body)].user;
+      const unsigned char kind = env_link ? 0 : (same_user ? 1 : 2);
+      for (int side = 0; side < 2; ++side) {
+        const Node& self = side == 0 ? na : nb;
+        if (self.body < 0 || (same_user && side == 1)) continue;
+        const size_t user = static_cast<size_t>(body_[static_cast<size_t>(self.body)].user);
+        if (select && kind == 2) {
+          const Node& far = side == 0 ? nb : na;
+          if (!reference_allowed_[user * users + static_cast<size_t>(body_[static_cast<size_t>(far.body)].user)]) {
+            flag |= kDeselected;
+            continue;
+          }
+        }
+        if (pass == 0) {
+          ++side_start_[user + 1];
         } else {
-          done_[c.index] |= kDeselected;
+          sides_[side_fill_[user]++] = {static_cast<uint32_t>(i), static_cast<unsigned char>(side), kind};
         }
       }
     }
   }
+
+  // Per user: accumulate its sides and marginalise its references (reads the other users'
+  // priors, writes only its own block); then, once every user has done so, the updates. Users
+  // touch disjoint state in each phase, so worker threads give the same result as one.
+  if (pool_) {
+    pool_->run(users,
+               [](void* self, size_t u) {
+                 auto* tracker = static_cast<Tracker*>(self);
+                 tracker->accumulate_user(u, tracker->step_time_);
+               },
+               this);
+    pool_->run(users,
+               [](void* self, size_t u) {
+                 auto* tracker = static_cast<Tracker*>(self);
+                 tracker->batch_update(tracker->blocks_[u]);
+               },
+               this);
+  } else {
+    for (size_t u = 0; u < users; ++u) accumulate_user(u, t);
+    for (UserBlock& b : blocks_) batch_update(b);
+  }
+
+  for (UserBlock& b : blocks_) diag_.nis_sum += b.nis_sum;
   for (size_t i = r_begin; i < r_end; ++i) {
-    const unsigned char f = done_[i];
+    const unsigned char f = done_[i] | side_done_[2 * i] | side_done_[2 * i + 1];
     if (f & kUsed) {
       ++diag_.used;
       ++diag_.total_used;
@@ -546,27 +544,58 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
       ++diag_.deferred;
     }
   }
-  (void)count;
+}
 
-  // Marginalise references first for every user (reads the other users' priors), then update.
-  for (UserBlock& b : blocks_) b.update_failed = false;
-  if (pool_) {
-    pool_->run(blocks_.size(),
-               [](void* self, size_t u) {
-                 auto* tracker = static_cast<Tracker*>(self);
-                 tracker->marginalise_references(tracker->blocks_[u]);
-               },
-               this);
-    pool_->run(blocks_.size(),
-               [](void* self, size_t u) {
-                 auto* tracker = static_cast<Tracker*>(self);
-                 tracker->batch_update(tracker->blocks_[u]);
-               },
-               this);
-  } else {
-    for (UserBlock& b : blocks_) marginalise_references(b);
-    for (UserBlock& b : blocks_) batch_update(b);
+void Tracker::accumulate_user(size_t u, double t) {
+  UserBlock& b = blocks_[u];
+  const size_t first = side_start_[u], last = side_start_[u + 1];
+  if (config_.method != Method::MsComocap) {
+    for (size_t k = first; k < last; ++k) accumulate_side(ranges_[sides_[k].index], sides_[k].side, t);
+    marginalise_references(b);
+    return;
   }
+  // ms-comocap: per kind of range (environment, intra-user, inter-user), the top fraction by
+  // H P H^T / R (paper 3.3, the diagonal of S ./ R). Ranking within a kind keeps the balance
+  // between the anchoring ranges and the body ones: ranked all together, the ranges between two
+  // uncertain ends always win and the anchors that fix the room frame are the ones dropped.
+  // The candidates of user u live in candidates_[first, last), grouped by kind, and the top of
+  // each group is found by a selection, not a sort: the order (score, then queue position) is
+  // total, so the kept set is the one a sort would keep.
+  for (size_t k = first; k < last; ++k) {
+    const RangeSide& rs = sides_[k];
+    Eigen::Matrix<double, 12, 1> h;
+    int bs = -1, bo = -1;
+    double y = 0.0, r = 0.0, hph = 0.0;
+    const double score =
+        linearise_side(ranges_[rs.index], rs.side, t, &h, &bs, &bo, &y, &r, &hph) ? hph / r : -1.0;
+    candidates_[k] = {rs.kind, score, rs.index, rs.side};
+  }
+  auto begin = candidates_.begin() + static_cast<std::ptrdiff_t>(first);
+  const auto end = candidates_.begin() + static_cast<std::ptrdiff_t>(last);
+  auto better = [](const Candidate& l, const Candidate& r) {
+    if (l.score != r.score) return l.score > r.score;
+    if (l.index != r.index) return l.index < r.index;
+    return l.side < r.side;
+  };
+  for (int kind = 0; kind < 3; ++kind) {
+    const auto group_end = std::partition(begin, end, [kind](const Candidate& c) { return c.kind == kind; });
+    const size_t n = static_cast<size_t>(group_end - begin);
+    if (n > 0) {
+      size_t keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(n)));
+      keep = std::min(std::max<size_t>(keep, 1), n);
+      if (keep < n) std::nth_element(begin, begin + static_cast<std::ptrdiff_t>(keep - 1), group_end, better);
+      for (size_t j = 0; j < n; ++j) {
+        const Candidate& c = begin[static_cast<std::ptrdiff_t>(j)];
+        if (j < keep) {
+          accumulate_side(ranges_[c.index], c.side, t);
+        } else {
+          side_done_[2 * c.index + static_cast<size_t>(c.side)] |= kDeselected;
+        }
+      }
+    }
+    begin = group_end;
+  }
+  marginalise_references(b);
 }
 
 }  // namespace comocap::filter

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -70,8 +71,9 @@ void ObservabilityMonitor::add_fix(double t, int body, const Vec3& p, const Mat3
 }
 
 void ObservabilityMonitor::add_link(double t, int user_a, int user_b) {
-  link_time_[static_cast<size_t>(user_a) * users_ + static_cast<size_t>(user_b)] = t;
-  link_time_[static_cast<size_t>(user_b) * users_ + static_cast<size_t>(user_a)] = t;
+  // Row user_a only: the decoupled step calls this from user_a's worker (status() reads both).
+  double& last = link_time_[static_cast<size_t>(user_a) * users_ + static_cast<size_t>(user_b)];
+  last = std::max(last, t);
 }
 
 void ObservabilityMonitor::add_innovation(double t, int user, double nis, bool gated) {
@@ -118,7 +120,7 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
     for (size_t a = 0; a < users_; ++a) {
       if (!in_group[a]) continue;
       for (size_t b = 0; b < users_; ++b) {
-        if (!in_group[b] && now - link_time_[a * users_ + b] < 3.0 * tau_) {
+        if (!in_group[b] && now - std::max(link_time_[a * users_ + b], link_time_[b * users_ + a]) < 3.0 * tau_) {
           in_group[b] = 1;
           grew = true;
         }

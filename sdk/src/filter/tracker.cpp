@@ -136,10 +136,11 @@ Status Tracker::init_storage() {
         r.coords.reserve(static_cast<size_t>(m));
       }
     }
-    candidates_.reserve(2 * static_cast<size_t>(config_.max_pending));
-    bucketed_.reserve(2 * static_cast<size_t>(config_.max_pending));
-    bucket_start_.assign(3 * users.size() + 1, 0u);
-    bucket_fill_.assign(3 * users.size(), 0u);
+    sides_.resize(2 * static_cast<size_t>(config_.max_pending));
+    side_done_.assign(2 * static_cast<size_t>(config_.max_pending), 0);
+    side_start_.assign(users.size() + 1, 0u);
+    side_fill_.assign(users.size(), 0u);
+    if (config_.method == Method::MsComocap) candidates_.resize(2 * static_cast<size_t>(config_.max_pending));
     reference_allowed_.assign(users.size() * users.size(), 1);
     user_distance_.reserve(users.size());
     user_centre_.assign(users.size(), Vec3::Zero());

@@ -154,13 +154,20 @@ class Tracker {
     // Some range or fix of this step was taken away from the step time, so its H has velocity
     // terms; otherwise Lambda touches positions only and the update takes the short path.
     bool velocity_info = false;
+    double nis_sum = 0.0;  // this step's accepted NIS
   };
-  // One candidate side of a range for a user in the decoupled step.
+  // One side of a range, in its user's list for the decoupled step.
+  struct RangeSide {
+    uint32_t index;      // into ranges_
+    unsigned char side;  // 0: the 'from' end is the user's, 1: the 'to' end
+    unsigned char kind;  // 0 environment, 1 intra-user, 2 inter-user
+  };
+  // A side ranked by ms-comocap.
   struct Candidate {
-    int user;        // user * 3 + kind (0 environment, 1 intra-user, 2 inter-user)
+    int kind;
     double score;
-    uint32_t index;  // into ranges_
-    int side;        // 0: the 'from' end is the user's, 1: the 'to' end
+    uint32_t index;
+    int side;
   };
 
   Tracker(const Rig& rig, const TrackerConfig& config);
@@ -174,6 +181,7 @@ class Tracker {
                       double* variance, double* prior_variance) const;
   void accumulate_side(const QueuedRange& q, int side, double t_step);
   void accumulate_fix(const QueuedFix& q);
+  void accumulate_user(size_t user, double t);  // its sides, then its references
   void batch_update(UserBlock& b);
   void batch_update_positions(UserBlock& b);
   void clear_information(UserBlock& b);  // after a step, whether it was applied or not
@@ -212,8 +220,11 @@ class Tracker {
   std::vector<QueuedFix> fixes_;
   std::vector<unsigned char> done_;         // scratch per range in a step
   std::vector<std::pair<double, uint32_t>> scores_;  // scratch for selection
-  std::vector<Candidate> candidates_, bucketed_;     // scratch for decoupled selection
-  std::vector<uint32_t> bucket_start_, bucket_fill_; // candidates per (user, kind)
+  std::vector<RangeSide> sides_;                     // decoupled step: sides by user
+  std::vector<uint32_t> side_start_, side_fill_;     // [users + 1]: each user's part of sides_
+  std::vector<unsigned char> side_done_;             // flags per range side (2 per range)
+  std::vector<Candidate> candidates_;                // ms-comocap: aligned with sides_
+  double step_time_ = 0.0;                           // the decoupled step's time, for workers
   std::vector<UserBlock> blocks_;                    // decoupled structure only
   std::vector<unsigned char> reference_allowed_;     // [target x user], ms-comocap's nearest users
   std::vector<std::pair<double, int>> user_distance_;  // scratch
