@@ -210,11 +210,20 @@ bool Scheduler::firing_gain(uint32_t transmitter, double range_sigma, double* ga
 }
 
 Status Scheduler::choose(const ScheduleRequest& request, ScheduledFiring* out, size_t capacity) {
+  return plan(request, capacity, out != nullptr, out, nullptr, nullptr);
+}
+
+Status Scheduler::choose(const ScheduleRequest& request, uint32_t* ids, double* gains, size_t capacity) {
+  return plan(request, capacity, ids != nullptr, nullptr, ids, gains);
+}
+
+Status Scheduler::plan(const ScheduleRequest& request, size_t capacity, bool has_output, ScheduledFiring* firings,
+                       uint32_t* ids, double* gains) {
   COMOCAP_RETURN_IF_ERROR(check(request));
-  if (out == nullptr || capacity < request.slots) {
+  if (!has_output || capacity < request.slots) {
     return {COMOCAP_ERROR_SIZE_INSUFFICIENT, "schedule request: " + std::to_string(request.slots) +
                                                  " slots need an output of that many entries, got " +
-                                                 std::to_string(out == nullptr ? 0 : capacity)};
+                                                 std::to_string(has_output ? capacity : 0)};
   }
   const double sigma = resolved_sigma(request), r = sigma * sigma;
   size_t count = 0;
@@ -242,8 +251,9 @@ Status Scheduler::choose(const ScheduleRequest& request, ScheduledFiring* out, s
       fresh_[best] = 1;
     }
     const int t = candidates_[best];
-    out[slot].id = ids_[static_cast<size_t>(t)];
-    out[slot].gain = bound_[best];
+    if (firings) firings[slot] = {ids_[static_cast<size_t>(t)], bound_[best]};
+    if (ids) ids[slot] = ids_[static_cast<size_t>(t)];
+    if (gains) gains[slot] = bound_[best];
     fold(t, r);
     for (size_t c = 0; c < count; ++c) fresh_[c] = 0;
   }

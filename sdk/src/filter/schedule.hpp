@@ -81,6 +81,8 @@ class Scheduler {
   // Plans request.slots firings into out[0 .. slots-1] (capacity at least slots). On an error
   // nothing is written.
   Status choose(const ScheduleRequest& request, ScheduledFiring* out, size_t capacity);
+  // The same into separate arrays (ids required, gains may be null), as the C API returns them.
+  Status choose(const ScheduleRequest& request, uint32_t* ids, double* gains, size_t capacity);
 
   // The gain (nats) of firing `transmitter` once now, with no earlier pick: the formula above.
   // Returns false for an unknown id.
@@ -96,6 +98,8 @@ class Scheduler {
   double pair_variance(int a, int b, const Mat3& pa) const;
   double gain_of(int t, double r, GainModel model) const;  // current gain of firing t
   void fold(int t, double r);                // the information of one firing of t
+  Status plan(const ScheduleRequest& request, size_t capacity, bool has_output, ScheduledFiring* firings,
+              uint32_t* ids, double* gains);
 
   const Tracker& tracker_;
   int n_ = 0;
