@@ -124,3 +124,28 @@ inline void broadcast(const Room& r, double t0, double t1, double rate, double s
 }
 
 }  // namespace comocap::bench
+
+namespace comocap::bench {
+
+// One firing: transceiver `tx` (index over body_ids then env_ids) transmits at time tf and every
+// other transceiver (room-room pairs excepted) hears it after the time of flight (343 m/s); the
+// range is stamped at reception, as in broadcast(). Appends to *out.
+inline void fire_one(const Room& r, size_t tx, double tf, double sigma, std::mt19937_64& rng,
+                     std::vector<RangeMeasurement>* out) {
+  std::normal_distribution<double> n(0.0, sigma);
+  const size_t nb = r.body_ids.size(), nt = nb + r.env_ids.size();
+  auto position = [&](size_t i, double t) {
+    return i < nb ? body_point(r.users, static_cast<int>(i) / r.per_user, static_cast<int>(i) % r.per_user, t)
+                  : r.env_pos[i - nb];
+  };
+  auto id = [&](size_t i) { return i < nb ? r.body_ids[i] : r.env_ids[i - nb]; };
+  const Vec3 ptx = position(tx, tf);
+  for (size_t rx = 0; rx < nt; ++rx) {
+    if (rx == tx || (tx >= nb && rx >= nb)) continue;
+    const double trx = tf + (ptx - position(rx, tf)).norm() / 343.0;
+    const double d = (position(tx, trx) - position(rx, trx)).norm();
+    out->push_back({trx, id(tx), id(rx), d + n(rng), sigma, 0});
+  }
+}
+
+}  // namespace comocap::bench

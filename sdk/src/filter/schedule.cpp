@@ -1,5 +1,6 @@
 #include "filter/schedule.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -158,25 +159,42 @@ double Scheduler::pair_variance(int a, int b, const Mat3& pa) const {
 }
 
 double Scheduler::gain_of(int t, double r, GainModel model) const {
-  const size_t kt = static_cast<size_t>(t);
+  const size_t kt = static_cast<size_t>(t), n = static_cast<size_t>(n_);
+  const bool chain = model == GainModel::Chain && !room_[kt];
   Mat3 pt = p_[kt];  // the transmitter's marginal, folded receiver by receiver in the chain model
-  double g = 0.0;
-  for (int j = 0; j < n_; ++j) {
-    if (j == t) continue;
-    const double s = pair_variance(t, j, pt);
-    if (!(s > 0.0)) continue;
-    g += 0.5 * std::log1p(s / r);
-    if (model != GainModel::Chain || room_[kt]) continue;
-    const size_t kj = static_cast<size_t>(j);
-    if (!known_[kt]) {
-      unknown_axis_update(&pt, r + p_[kj].trace() / 3.0);
-    } else if (known_[kj]) {
-      const size_t pair = t < j ? kt * static_cast<size_t>(n_) + kj : kj * static_cast<size_t>(n_) + kt;
-      const Vec3& u = u_[pair];
-      rank_one_update(&pt, u, r + u.dot(p_[kj] * u));
+  // The sum of 0.5 log(1 + s/R) as 0.5 log of products: one log per block instead of one per
+  // receiver. A block is closed before it could overflow (each factor is capped at 1e100).
+  double g = 0.0, product = 1.0;
+  auto add = [&](double s) {
+    if (product > 1e200) {
+      g += std::log(product);
+      product = 1.0;
+    }
+    product *= 1.0 + std::min(s / r, 1e100);
+  };
+  for (size_t j = 0; j < n; ++j) {
+    if (j == kt) continue;
+    if (!known_[kt] || !known_[j]) {
+      const double s = pair_variance(t, static_cast<int>(j), pt);
+      if (!(s > 0.0)) continue;
+      add(s);
+      if (chain && !known_[kt]) unknown_axis_update(&pt, r + p_[j].trace() / 3.0);
+      continue;
+    }
+    if (room_[kt] && room_[j]) continue;
+    const size_t pair = kt < j ? kt * n + j : j * n + kt;
+    const double m0 = m0_[pair];
+    if (!(m0 > 0.0)) continue;
+    const Vec3& u = u_[pair];
+    const Vec3 k = pt * u;
+    const double qt = u.dot(k), qj = u.dot(p_[j] * u);
+    add(s0_[pair] * ((qt + qj) / m0));
+    if (chain) {
+      pt -= (k * k.transpose()) / (qt + qj + r);
     }
   }
-  return g;
+  g += std::log(product);
+  return 0.5 * g;
 }
 
 void Scheduler::fold(int t, double r) {
@@ -238,17 +256,26 @@ Status Scheduler::plan(const ScheduleRequest& request, size_t capacity, bool has
     bound_[c] = gain_of(candidates_[c], r, request.model);
     fresh_[c] = 1;
   }
-  // Lazy greedy: gains never rise under the fold, so a stale bound is an upper bound and a fresh
-  // candidate whose gain beats every other bound is the greedy's pick.
+  // Lazy greedy: gains never rise under the fold, so a stale bound is an upper bound. A fresh
+  // candidate is taken when its gain is within kLazyTolerance of every other bound, which stops
+  // the cascade of re-evaluations among near-equal candidates at a stated, small loss.
   for (uint32_t slot = 0; slot < request.slots; ++slot) {
     size_t best = 0;
     for (;;) {
       best = 0;
-      for (size_t c = 1; c < count; ++c)
-        if (bound_[c] > bound_[best]) best = c;
+      double runner_up = -1.0;
+      for (size_t c = 1; c < count; ++c) {
+        if (bound_[c] > bound_[best]) {
+          runner_up = bound_[best];
+          best = c;
+        } else {
+          runner_up = std::max(runner_up, bound_[c]);
+        }
+      }
       if (fresh_[best]) break;
       bound_[best] = gain_of(candidates_[best], r, request.model);
       fresh_[best] = 1;
+      if (bound_[best] >= (1.0 - kLazyTolerance) * runner_up) break;
     }
     const int t = candidates_[best];
     if (firings) firings[slot] = {ids_[static_cast<size_t>(t)], bound_[best]};

@@ -15,8 +15,9 @@
 // treated as noise, the usual consider approximation). A pair's relative variance is then
 // s_ab = s0_ab * m_ab / m0_ab with m = u^T (P_a + P_b) u: it shrinks in proportion to the two
 // marginals, so a correlated pair keeps its (smaller) share. Gains only fall under this fold, so
-// the greedy runs lazily (a candidate is re-evaluated only when its stale bound could still win),
-// which picks exactly what the plain greedy would.
+// the greedy runs lazily: a candidate is re-evaluated only when its stale bound could still win,
+// and a re-evaluated one is taken when it is within kLazyTolerance (1%) of every other bound, so
+// each pick's gain is at least 99% of the best the plain greedy would find.
 //
 // Uninitialised transceivers have no estimate. Each is taken as isotropic with variance
 // kUnknownPositionSigma^2 per axis, so its firings carry a large gain and it is heard (and so
@@ -73,6 +74,8 @@ class Scheduler {
   static constexpr double kUnknownPositionSigma = 1.0;  // m
   // More slots than this in one request is refused (a plan is for the next few cycles).
   static constexpr uint32_t kMaxSlots = 1u << 20;
+  // A re-evaluated candidate within this fraction of the best stale bound is taken (see above).
+  static constexpr double kLazyTolerance = 0.01;
 
   static Status create(const Tracker& tracker, std::unique_ptr<Scheduler>* out);
 
