@@ -18,6 +18,7 @@ constexpr uint32_t kSizeOfMinor[] = {
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_1),  // 1.1: + comocap_sim.h
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_2),  // 1.2: + comocap_avatar.h
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_3),  // 1.3: + comocap_io.h
+    static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_1_4),  // 1.4: + comocap_schedule.h
 };
 static_assert(sizeof(kSizeOfMinor) / sizeof(kSizeOfMinor[0]) == kMinor + 1,
               "one size per published minor");
@@ -44,6 +45,10 @@ static_assert(offsetof(comocap_plugin_api, source_create) == COMOCAP_PLUGIN_API_
               "1.3 appends directly after 1.2");
 static_assert(COMOCAP_PLUGIN_API_SIZE_1_3 == COMOCAP_PLUGIN_API_SIZE_1_2 + 22 * sizeof(void*),
               "1.3 adds the 22 functions of comocap_io.h");
+static_assert(offsetof(comocap_plugin_api, scheduler_create) == COMOCAP_PLUGIN_API_SIZE_1_3,
+              "1.4 appends directly after 1.3");
+static_assert(COMOCAP_PLUGIN_API_SIZE_1_4 == COMOCAP_PLUGIN_API_SIZE_1_3 + 4 * sizeof(void*),
+              "1.4 adds the 4 functions of comocap_schedule.h");
 
 constexpr comocap_plugin_api make_table(uint32_t minor) {
   comocap_plugin_api t{};
@@ -136,10 +141,16 @@ constexpr comocap_plugin_api make_table(uint32_t minor) {
   t.recorder_get_counts = comocap_recorder_get_counts;
   t.source_set_recorder = comocap_source_set_recorder;
   t.encode_ranges = comocap_encode_ranges;
+  if (minor < 4) return t;
+  t.scheduler_create = comocap_scheduler_create;
+  t.scheduler_destroy = comocap_scheduler_destroy;
+  t.scheduler_last_error = comocap_scheduler_last_error;
+  t.scheduler_choose = comocap_scheduler_choose;
   return t;
 }
 
-const comocap_plugin_api kTables[] = {make_table(0), make_table(1), make_table(2), make_table(3)};
+const comocap_plugin_api kTables[] = {make_table(0), make_table(1), make_table(2), make_table(3),
+                                     make_table(4)};
 static_assert(sizeof(kTables) / sizeof(kTables[0]) == kMinor + 1, "one table per published minor");
 
 }  // namespace

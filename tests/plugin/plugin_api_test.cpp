@@ -110,8 +110,9 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   EXPECT_GE(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
   // Every member after the two header words is a function pointer and none is missing.
   const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
-  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h; 1.2: comocap_avatar.h; 1.3: comocap_io.h
-  EXPECT_EQ(functions, 31u + 13u + 18u + 22u);
+  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h; 1.2: comocap_avatar.h; 1.3: comocap_io.h;
+  // 1.4: comocap_schedule.h
+  EXPECT_EQ(functions, 31u + 13u + 18u + 22u + 4u);
   for (size_t i = 0; i < functions; ++i) {
     void* fn = nullptr;
     std::memcpy(&fn, reinterpret_cast<const char*>(api_) + offsetof(comocap_plugin_api, get_version) + i * sizeof(void*),
@@ -124,11 +125,18 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
 
 TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   const comocap_plugin_api* newer = nullptr;
-  // A host from the future (minor 9) gets what this plugin has: minor 3, and can see it.
+  // A host from the future (minor 9) gets what this plugin has: minor 4, and can see it.
   ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 9, 3), &newer), COMOCAP_SUCCESS);
-  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 3, 0));
-  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_3);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, encode_ranges));
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 4, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_4);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, scheduler_choose));
+  // A 1.3 host gets the I/O group but not the scheduler.
+  const comocap_plugin_api* one_three = nullptr;
+  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_3, &one_three), COMOCAP_SUCCESS);
+  EXPECT_EQ(one_three->version, COMOCAP_MAKE_VERSION(1, 3, 0));
+  EXPECT_EQ(one_three->struct_size, COMOCAP_PLUGIN_API_SIZE_1_3);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_three, encode_ranges));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_three, scheduler_create));
   // A 1.2 host gets the avatars but not the I/O group.
   const comocap_plugin_api* one_two = nullptr;
   ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_2, &one_two), COMOCAP_SUCCESS);
@@ -143,8 +151,8 @@ TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_one, sim_scenario_joint_name));
   EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_one, avatar_create));
   const comocap_plugin_api* patched = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 3, 77), &patched), COMOCAP_SUCCESS);
-  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 3, 0));
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 4, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 4, 0));
 }
 
 TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
@@ -161,8 +169,38 @@ TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
   EXPECT_EQ(std::memcmp(reinterpret_cast<const char*>(old) + 8, reinterpret_cast<const char*>(api_) + 8,
                         COMOCAP_PLUGIN_API_SIZE_1_0 - 8),
             0);
-  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_3);
+  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_4);
   EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_create_bvh));
+}
+
+// The scheduler through the table: transceiver 2 left uninitialised is planned first, the
+// two-call idiom works, and a misuse gets its code.
+TEST_F(Plugin, SchedulesTransmittersThroughTheTable) {
+  ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, scheduler_choose));
+  comocap_tracker tracker = make_tracker();
+  const double v[3] = {0, 0, 0};
+  for (uint32_t i : {0u, 1u, 3u}) {
+    ASSERT_EQ(api_->tracker_set_initial_state(tracker, i, kBody[i], v, 0.01, 0.1), COMOCAP_SUCCESS);
+  }
+  comocap_scheduler scheduler = nullptr;
+  ASSERT_EQ(api_->scheduler_create(tracker, &scheduler), COMOCAP_SUCCESS);
+  comocap_schedule_request request = COMOCAP_SCHEDULE_REQUEST_INIT;
+  request.slots = 2;
+  uint32_t count = 0;
+  ASSERT_EQ(api_->scheduler_choose(scheduler, &request, 0, &count, nullptr, nullptr), COMOCAP_SUCCESS);
+  ASSERT_EQ(count, 2u);
+  uint32_t ids[2] = {0, 0};
+  double gains[2] = {0, 0};
+  ASSERT_EQ(api_->scheduler_choose(scheduler, &request, 2, &count, ids, gains), COMOCAP_SUCCESS)
+      << api_->scheduler_last_error(scheduler);
+  EXPECT_EQ(ids[0], 2u);
+  EXPECT_NE(ids[1], 2u);
+  EXPECT_GT(gains[0], gains[1]);
+  request.type = COMOCAP_TYPE_TRACKER_CONFIG;
+  EXPECT_EQ(api_->scheduler_choose(scheduler, &request, 2, &count, ids, gains), COMOCAP_ERROR_STRUCTURE_TYPE);
+  EXPECT_STRNE(api_->scheduler_last_error(scheduler), "");
+  api_->scheduler_destroy(scheduler);
+  api_->tracker_destroy(tracker);
 }
 
 TEST_F(Plugin, RunsTheSimulatorThroughTheTable) {

@@ -50,6 +50,7 @@
 #include <comocap/comocap_sim.h>
 #include <comocap/comocap_avatar.h>
 #include <comocap/comocap_io.h>
+#include <comocap/comocap_schedule.h>
 
 #if defined(_WIN32)
 #  define COMOCAP_PLUGIN_EXPORT __declspec(dllexport)
@@ -74,8 +75,10 @@ extern "C" {
 #define COMOCAP_PLUGIN_API_VERSION_1_2 COMOCAP_MAKE_VERSION(1, 2, 0)
 /** 1.3: 1.2 and every function of comocap_io.h (sources, recorders, the wire format). */
 #define COMOCAP_PLUGIN_API_VERSION_1_3 COMOCAP_MAKE_VERSION(1, 3, 0)
+/** 1.4: 1.3 and every function of comocap_schedule.h (transmitter scheduling). */
+#define COMOCAP_PLUGIN_API_VERSION_1_4 COMOCAP_MAKE_VERSION(1, 4, 0)
 /** The newest table version this header describes: pass it to comocap_plugin_get_api. */
-#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_3
+#define COMOCAP_PLUGIN_API_VERSION COMOCAP_PLUGIN_API_VERSION_1_4
 
 /** The exported symbol's name, for dlsym / GetProcAddress. */
 #define COMOCAP_PLUGIN_ENTRY_POINT_NAME "comocap_plugin_get_api"
@@ -345,7 +348,20 @@ typedef struct comocap_plugin_api {
 
   /** @} */
 
-  /* ---- 1.4 and later append here: one group per header, in the order they are published. ---- */
+  /** @name 1.4: comocap_schedule.h (contracts and threads there; check COMOCAP_PLUGIN_API_HAS(api, scheduler_choose)) */
+  /** @{ */
+  /** The comocap_schedule.h function of the same name with the comocap_ prefix: same arguments,
+   *  results, contract. */
+  comocap_result (*scheduler_create)(comocap_tracker tracker, comocap_scheduler* out_scheduler);
+  void (*scheduler_destroy)(comocap_scheduler scheduler);
+  const char* (*scheduler_last_error)(comocap_scheduler scheduler);
+  comocap_result (*scheduler_choose)(comocap_scheduler scheduler, const comocap_schedule_request* request,
+                                     uint32_t capacity, uint32_t* out_count, uint32_t* out_ids,
+                                     double* out_gains);
+
+  /** @} */
+
+  /* ---- 1.5 and later append here: one group per header, in the order they are published. ---- */
 } comocap_plugin_api;
 
 /** Whether a table covers a member (it was negotiated at a version that has it). */
@@ -368,6 +384,10 @@ typedef struct comocap_plugin_api {
 /** The size of the 1.3 table: 1.2 and the comocap_io.h group. */
 #define COMOCAP_PLUGIN_API_SIZE_1_3 \
   (offsetof(comocap_plugin_api, encode_ranges) + sizeof(void (*)(void)))
+
+/** The size of the 1.4 table: 1.3 and the comocap_schedule.h group. */
+#define COMOCAP_PLUGIN_API_SIZE_1_4 \
+  (offsetof(comocap_plugin_api, scheduler_choose) + sizeof(void (*)(void)))
 
 /** The entry point's type, for the pointer dlsym returns. */
 typedef comocap_result (*comocap_plugin_get_api_fn)(uint32_t requested_version,
