@@ -130,6 +130,15 @@ RunResult run_one(Policy policy, double slots_per_s, uint64_t seed, double durat
 }
 
 int run(const std::string& json_path, bool quick) {
+  // An unwritable output is bad input: refuse it before the runs, not after.
+  std::ofstream json_file;
+  if (!json_path.empty()) {
+    json_file.open(json_path);
+    if (!json_file) {
+      std::fprintf(stderr, "bench schedule: cannot write %s\n", json_path.c_str());
+      return tool::kExitBadInput;
+    }
+  }
   const std::vector<double> budgets = {500.0, 1000.0, 2000.0};
   const std::vector<uint64_t> seeds = quick ? std::vector<uint64_t>{1, 2} : std::vector<uint64_t>{1, 2, 3, 4, 5};
   const double duration = quick ? 0.75 : 2.0;
@@ -191,12 +200,12 @@ int run(const std::string& json_path, bool quick) {
     }
   }
   if (!json_path.empty()) {
-    std::ofstream f(json_path);
-    if (!f) {
-      std::fprintf(stderr, "bench schedule: cannot write %s\n", json_path.c_str());
-      return tool::kExitBadInput;
+    json_file << out.dump(2) << "\n";
+    json_file.close();
+    if (!json_file) {
+      std::fprintf(stderr, "bench schedule: writing %s failed\n", json_path.c_str());
+      return tool::kExitFailure;
     }
-    f << out.dump(2) << "\n";
     std::printf("wrote %s\n", json_path.c_str());
   }
   return tool::kExitOk;
