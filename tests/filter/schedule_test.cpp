@@ -85,18 +85,48 @@ TEST(Schedule, GainFormulaByHandOnTwoUserToy) {
   for (int j = 1; j < 4; ++j) hand += pair_term(sig[0] * sig[0] + sig[static_cast<size_t>(j)] * sig[static_cast<size_t>(j)]);
   hand += 2.0 * pair_term(sig[0] * sig[0] + a2);
   double g = 0.0;
-  ASSERT_TRUE(s->firing_gain(t.scene.body_ids[0], kSigma, &g));
+  ASSERT_TRUE(s->firing_gain(t.scene.body_ids[0], kSigma, GainModel::Sum, &g));
   EXPECT_NEAR(g, hand, 1e-9 * hand);
   // An anchor fires: heard by the four bodies only (room-to-room carries nothing).
   hand = 0.0;
   for (int j = 0; j < 4; ++j) hand += pair_term(sig[static_cast<size_t>(j)] * sig[static_cast<size_t>(j)] + a2);
-  ASSERT_TRUE(s->firing_gain(t.scene.env_ids[1], kSigma, &g));
+  ASSERT_TRUE(s->firing_gain(t.scene.env_ids[1], kSigma, GainModel::Sum, &g));
   EXPECT_NEAR(g, hand, 1e-9 * hand);
   // Another sigma: R enters as sigma^2.
   hand = 0.0;
   for (int j = 0; j < 4; ++j) hand += 0.5 * std::log1p((sig[static_cast<size_t>(j)] * sig[static_cast<size_t>(j)] + a2) / 1e-4);
-  ASSERT_TRUE(s->firing_gain(t.scene.env_ids[1], 0.01, &g));
+  ASSERT_TRUE(s->firing_gain(t.scene.env_ids[1], 0.01, GainModel::Sum, &g));
   EXPECT_NEAR(g, hand, 1e-9 * hand);
+  // The chain model: a room transmitter's position is fixed, so its terms do not interact and
+  // the chain equals the sum; a body transmitter's terms share its error, so the chain is less.
+  double chain = 0.0, sum = 0.0;
+  ASSERT_TRUE(s->firing_gain(t.scene.env_ids[1], kSigma, GainModel::Chain, &chain));
+  ASSERT_TRUE(s->firing_gain(t.scene.env_ids[1], kSigma, GainModel::Sum, &sum));
+  EXPECT_NEAR(chain, sum, 1e-9 * sum);
+  for (uint32_t id : t.scene.body_ids) {
+    ASSERT_TRUE(s->firing_gain(id, kSigma, GainModel::Chain, &chain));
+    ASSERT_TRUE(s->firing_gain(id, kSigma, GainModel::Sum, &sum));
+    EXPECT_LT(chain, sum) << id;
+    EXPECT_GT(chain, 0.0) << id;
+  }
+  // The chain by hand for body 0: receivers in rig order (101, 200, 201, 1000, 1001); each term
+  // uses the transmitter's variance along the line after the ranges before it, each range
+  // folded in with the receiver's variance along the line added to the noise.
+  const double r = kSigma * kSigma;
+  Mat3 p0 = Mat3::Identity() * (sig[0] * sig[0]);
+  std::vector<std::pair<Vec3, double>> receivers;  // position, isotropic variance
+  for (size_t j = 1; j < 4; ++j) receivers.push_back({t.truth.p[j], sig[j] * sig[j]});
+  for (const Vec3& e : t.scene.env_pos) receivers.push_back({e, a2});
+  double by_hand = 0.0;
+  for (const auto& [pos, var] : receivers) {
+    const Vec3 u = (pos - t.truth.p[0]).normalized();
+    const double qt = u.dot(p0 * u);
+    by_hand += 0.5 * std::log1p((qt + var) / r);
+    const Vec3 k = p0 * u;
+    p0 -= k * k.transpose() / (qt + var + r);
+  }
+  ASSERT_TRUE(s->firing_gain(t.scene.body_ids[0], kSigma, GainModel::Chain, &chain));
+  EXPECT_NEAR(chain, by_hand, 1e-9 * by_hand);
 }
 
 // After an update the covariances are anisotropic and correlated within a user: the gain must
@@ -122,7 +152,7 @@ TEST(Schedule, GainUsesRelativeCovarianceAlongTheLine) {
     hand += pair_term(u.dot(cov * u));
   }
   double g = 0.0;
-  ASSERT_TRUE(s->firing_gain(tx, kSigma, &g));
+  ASSERT_TRUE(s->firing_gain(tx, kSigma, GainModel::Sum, &g));
   EXPECT_NEAR(g, hand, 1e-9 * hand);
   // The intra-user pair is correlated: its relative variance is below the sum of the marginals.
   Vec3 offset;
@@ -148,7 +178,7 @@ TEST(Schedule, MostUncertainTransceiverIsChosenFirst) {
     ASSERT_TRUE(s->choose(r, f, 1));
     EXPECT_EQ(f[0].id, t.scene.body_ids[static_cast<size_t>(which)]);
     double g = 0.0;
-    ASSERT_TRUE(s->firing_gain(f[0].id, kSigma, &g, GainModel::Chain));
+    ASSERT_TRUE(s->firing_gain(f[0].id, kSigma, GainModel::Chain, &g));
     EXPECT_NEAR(f[0].gain, g, 1e-12 * g);
   }
 }
@@ -421,7 +451,7 @@ TEST(Schedule, BadRequestsReturnTheirCodesAndWriteNothing) {
     EXPECT_EQ(f[k].gain, g[k].gain);
   }
   double gain = 0.0;
-  EXPECT_FALSE(s->firing_gain(424242u, kSigma, &gain));
+  EXPECT_FALSE(s->firing_gain(424242u, kSigma, GainModel::Chain, &gain));
 }
 
 // ---- no heap allocation per call ---------------------------------------------------------------
@@ -447,6 +477,7 @@ TEST(Schedule, NoHeapAllocationPerCall) {
     some_req.candidates = some.data();
     some_req.candidate_count = some.size();
     some_req.range_sigma = 0.003;
+    some_req.model = GainModel::Sum;
     g_allocations = 0;
     g_counting = true;
     bool ok = true;

@@ -219,7 +219,7 @@ void Scheduler::fold(int t, double r) {
   }
 }
 
-bool Scheduler::firing_gain(uint32_t transmitter, double range_sigma, double* gain, GainModel model) {
+bool Scheduler::firing_gain(uint32_t transmitter, double range_sigma, GainModel model, double* gain) {
   const int t = tracker_.rig().transceiver_index(transmitter);
   if (t < 0 || gain == nullptr) return false;
   snapshot();

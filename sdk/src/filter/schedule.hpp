@@ -89,7 +89,7 @@ class Scheduler {
 
   // The gain (nats) of firing `transmitter` once now, with no earlier pick: the formula above.
   // Returns false for an unknown id.
-  bool firing_gain(uint32_t transmitter, double range_sigma, double* gain, GainModel model = GainModel::Sum);
+  bool firing_gain(uint32_t transmitter, double range_sigma, GainModel model, double* gain);
 
   const Tracker& tracker() const { return tracker_; }
 
