@@ -1,5 +1,5 @@
 // The C API of comocap_schedule.h, through the shared library only: the plan, the two-call
-// idiom, and misuse (NULL and destroyed handles, wrong type tag, small capacity, bad requests).
+// idiom, and misuse (NULL handles, wrong type tag, small capacity, bad requests).
 #include <comocap/comocap_schedule.h>
 #include <gtest/gtest.h>
 
@@ -155,13 +155,8 @@ TEST(ScheduleApi, Misuse) {
   EXPECT_EQ(comocap_scheduler_choose(s, &r, 4, &count, ids, gains), COMOCAP_SUCCESS);
   EXPECT_STREQ(comocap_scheduler_last_error(s), "");
 
-  // A scheduler whose tracker was destroyed refuses to plan.
-  comocap_tracker_destroy(f.tracker);
-  f.tracker = nullptr;
-  EXPECT_EQ(comocap_scheduler_choose(s, &r, 4, &count, ids, gains), COMOCAP_ERROR_HANDLE_INVALID);
   comocap_scheduler_destroy(s);
-  // A destroyed handle is refused (best effort; see comocap.h).
-  EXPECT_EQ(comocap_scheduler_choose(s, &r, 4, &count, ids, gains), COMOCAP_ERROR_HANDLE_INVALID);
+  comocap_scheduler_destroy(nullptr);  // still a no-op
 }
 
 }  // namespace

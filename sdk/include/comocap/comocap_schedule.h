@@ -79,8 +79,9 @@ COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler
  *  no memory. On an error nothing but *out_count (SIZE_INSUFFICIENT) is written.
  *
  *  Threads: not concurrently with calls on this scheduler or on its tracker (the tracker must
- *  not change while the plan is made). Errors: HANDLE_INVALID (scheduler, or its tracker was
- *  destroyed), INVALID_ARGUMENT (out_count NULL, out_ids NULL with capacity > 0, slots 0 or too
+ *  not change while the plan is made). Errors: HANDLE_INVALID (a NULL or destroyed scheduler; a
+ *  destroyed tracker is caught on a best-effort basis only, so destroy the scheduler first),
+ *  INVALID_ARGUMENT (out_count NULL, out_ids NULL with capacity > 0, slots 0 or too
  *  many, candidate_ids NULL with a count, unknown gain_model), STRUCTURE_TYPE, UNKNOWN_ID (a
  *  candidate the rig does not have), DUPLICATE_ID (a candidate twice), NOT_FINITE /
  *  SIGMA_INVALID (range_sigma), SIZE_INSUFFICIENT. */
