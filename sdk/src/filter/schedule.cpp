@@ -52,8 +52,7 @@ Status Scheduler::create(const Tracker& tracker, std::unique_ptr<Scheduler>* out
   s->p0_.assign(n, Mat3::Zero());
   s->p_.assign(n, Mat3::Zero());
   s->u_.assign(n * n, Vec3::UnitX());
-  s->s0_.assign(n * n, 0.0);
-  s->m0_.assign(n * n, 0.0);
+  s->ratio_.assign(n * n, 0.0);
   s->candidates_.assign(n, 0);
   s->bound_.assign(n, 0.0);
   s->fresh_.assign(n, 0);
@@ -138,8 +137,8 @@ void Scheduler::snapshot() {
         tracker_.relative(ids_[ka], ids_[kb], &offset, &c);
       }
       u_[pair] = u;
-      s0_[pair] = std::max(0.0, u.dot(c * u));
-      m0_[pair] = u.dot(sum * u);
+      const double s0 = std::max(0.0, u.dot(c * u)), m0 = u.dot(sum * u);
+      ratio_[pair] = m0 > 0.0 ? s0 / m0 : 0.0;
     }
   }
 }
@@ -151,11 +150,8 @@ double Scheduler::pair_variance(int a, int b, const Mat3& pa) const {
   if (!known_[ka]) return unknown_variance(pa) + p_[kb].trace() / 3.0;
   if (!known_[kb]) return unknown_variance(p_[kb]) + pa.trace() / 3.0;
   const size_t pair = a < b ? ka * static_cast<size_t>(n_) + kb : kb * static_cast<size_t>(n_) + ka;
-  const double m0 = m0_[pair];
-  if (!(m0 > 0.0)) return 0.0;
   const Vec3& u = u_[pair];
-  const double m = u.dot((pa + p_[kb]) * u);
-  return s0_[pair] * (m / m0);
+  return ratio_[pair] * u.dot((pa + p_[kb]) * u);
 }
 
 double Scheduler::gain_of(int t, double r, GainModel model) const {
@@ -165,12 +161,13 @@ double Scheduler::gain_of(int t, double r, GainModel model) const {
   // The sum of 0.5 log(1 + s/R) as 0.5 log of products: one log per block instead of one per
   // receiver. A block is closed before it could overflow (each factor is capped at 1e100).
   double g = 0.0, product = 1.0;
+  const double inv_r = 1.0 / r;
   auto add = [&](double s) {
     if (product > 1e200) {
       g += std::log(product);
       product = 1.0;
     }
-    product *= 1.0 + std::min(s / r, 1e100);
+    product *= 1.0 + std::min(s * inv_r, 1e100);
   };
   for (size_t j = 0; j < n; ++j) {
     if (j == kt) continue;
@@ -183,15 +180,13 @@ double Scheduler::gain_of(int t, double r, GainModel model) const {
     }
     if (room_[kt] && room_[j]) continue;
     const size_t pair = kt < j ? kt * n + j : j * n + kt;
-    const double m0 = m0_[pair];
-    if (!(m0 > 0.0)) continue;
+    const double ratio = ratio_[pair];
+    if (!(ratio > 0.0)) continue;
     const Vec3& u = u_[pair];
     const Vec3 k = pt * u;
     const double qt = u.dot(k), qj = u.dot(p_[j] * u);
-    add(s0_[pair] * ((qt + qj) / m0));
-    if (chain) {
-      pt -= (k * k.transpose()) / (qt + qj + r);
-    }
+    add(ratio * (qt + qj));
+    if (chain) pt.noalias() -= (k * (1.0 / (qt + qj + r))) * k.transpose();
   }
   g += std::log(product);
   return 0.5 * g;

@@ -111,9 +111,9 @@ class Scheduler {
   std::vector<unsigned char> known_;    // has an estimate (room: always)
   std::vector<Vec3> position_;
   std::vector<Mat3> p0_, p_;            // position marginals: from the tracker, and folded
-  // Per unordered pair (a < b), at a * n + b: direction b - a, and s0 and m0 of the snapshot.
+  // Per unordered pair (a < b), at a * n + b: direction b - a, and s0 / m0 of the snapshot.
   std::vector<Vec3> u_;
-  std::vector<double> s0_, m0_;
+  std::vector<double> ratio_;
   // Candidates of the current request, by rig index, their gain bounds and freshness.
   std::vector<int> candidates_;
   std::vector<double> bound_;
