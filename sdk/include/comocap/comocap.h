@@ -158,6 +158,7 @@ typedef enum comocap_structure_type {
   COMOCAP_TYPE_RELATIVE_POSITION = 7,
   COMOCAP_TYPE_STEP_DIAGNOSTICS = 8,
   COMOCAP_TYPE_USER_STATUS = 9,
+  /* 10 is COMOCAP_TYPE_SCHEDULE_REQUEST, defined in comocap_schedule.h. */
   /* 100-199: simulation; 200-299: I/O; 300-399: avatars and retargeting; 400-499: rendering */
   COMOCAP_TYPE_MAX_ENUM = 0x7FFFFFFF
 } comocap_structure_type;
