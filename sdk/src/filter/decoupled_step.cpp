@@ -28,6 +28,12 @@ namespace comocap::filter {
 namespace {
 constexpr unsigned char kUsed = 1, kGated = 2, kDeselected = 4, kDeferred = 8;
 constexpr double kInterWeight = 0.7;
+
+// A = L L^T in place (lower triangle); false when A is not positive definite.
+bool cholesky_in_place(Eigen::Ref<Eigen::MatrixXd> a) {
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(a);
+  return llt.info() == Eigen::Success;
+}
 }
 
 bool Tracker::linearise_side(const QueuedRange& q, int side, double t_step,
@@ -213,16 +219,12 @@ void Tracker::marginalise_references(UserBlock& b) {
           Me(i, j) = rt.ee(ci, cj);
         }
       }
-      Eigen::Ref<Eigen::MatrixXd> le_ref(Le);
-      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> ellt(le_ref);
-      ok = ellt.info() == Eigen::Success;
+      ok = cholesky_in_place(Le);
       if (ok) {
         Xe.noalias() = Me * Le.triangularView<Eigen::Lower>();
         Me.noalias() = Le.triangularView<Eigen::Lower>().transpose() * Xe;
         Me.diagonal().array() += 1.0;
-        Eigen::Ref<Eigen::MatrixXd> me_ref(Me);
-        Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(me_ref);
-        ok = mllt.info() == Eigen::Success;
+        ok = cholesky_in_place(Me);
       }
       if (ok) {
         // G <- Lambda_Te Le Lm^-T; ge <- Lm^-1 Le^T g_e.
@@ -286,22 +288,16 @@ void Tracker::batch_update(UserBlock& b) {
     }
   }
   // L L^T = P- (in place, lower triangle).
-  Eigen::Ref<Eigen::MatrixXd> Lref(L);
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> pllt(Lref);
-  if (pllt.info() != Eigen::Success) {
-    b.update_failed = true;
-    clear_information(b);
+  if (!cholesky_in_place(L)) {
+    abandon_step(b);
     return;
   }
   // M <- I + L^T Lambda L, factorised in place as Lm Lm^T.
   W.noalias() = M * L.triangularView<Eigen::Lower>();
   M.noalias() = L.triangularView<Eigen::Lower>().transpose() * W;
   M.diagonal().array() += 1.0;
-  Eigen::Ref<Eigen::MatrixXd> Mref(M);
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(Mref);
-  if (mllt.info() != Eigen::Success) {
-    b.update_failed = true;
-    clear_information(b);
+  if (!cholesky_in_place(M)) {
+    abandon_step(b);
     return;
   }
   // W <- L Lm^-T, then P+ = W W^T (lower triangle).
@@ -320,6 +316,11 @@ void Tracker::batch_update(UserBlock& b) {
   auto dx = W.col(0);  // W is free now; reuse its first column as the increment
   dx.noalias() = M.selfadjointView<Eigen::Lower>() * g;
   for (Eigen::Index i = 0; i < k; ++i) x_(b.offset + b.coords[static_cast<size_t>(i)]) += dx(i);
+  clear_information(b);
+}
+
+void Tracker::abandon_step(UserBlock& b) {
+  b.update_failed = true;
   clear_information(b);
 }
 
@@ -365,11 +366,8 @@ void Tracker::batch_update_positions(UserBlock& b) {
       Mp(i, j) = i >= j ? b.info(ci, cj) : b.info(cj, ci);
     }
   }
-  Eigen::Ref<Eigen::MatrixXd> lp_ref(Lp);
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> pllt(lp_ref);
-  if (pllt.info() != Eigen::Success) {
-    b.update_failed = true;
-    clear_information(b);
+  if (!cholesky_in_place(Lp)) {
+    abandon_step(b);
     return;
   }
   const auto lp = Lp.triangularView<Eigen::Lower>();
@@ -378,11 +376,8 @@ void Tracker::batch_update_positions(UserBlock& b) {
   Wp.noalias() = Mp * lp;
   Mp.noalias() = lp.transpose() * Wp;
   Mp.diagonal().array() += 1.0;
-  Eigen::Ref<Eigen::MatrixXd> mp_ref(Mp);
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> mllt(mp_ref);
-  if (mllt.info() != Eigen::Success) {
-    b.update_failed = true;
-    clear_information(b);
+  if (!cholesky_in_place(Mp)) {
+    abandon_step(b);
     return;
   }
   Wp = lp;

@@ -185,6 +185,7 @@ class Tracker {
   void batch_update(UserBlock& b);
   void batch_update_positions(UserBlock& b);
   void clear_information(UserBlock& b);  // after a step, whether it was applied or not
+  void abandon_step(UserBlock& b);       // a factorisation failed: the step's information is dropped
   void marginalise_references(UserBlock& b);
   void choose_reference_users();
   Mat3 position_covariance(int body) const;
