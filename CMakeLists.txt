@@ -104,8 +104,9 @@ if(COMOCAP_BUILD_RENDER)
     target_include_directories(comocap_render SYSTEM PUBLIC ${COMOCAP_GLCOREARB_DIR})
     target_compile_definitions(comocap_render PUBLIC COMOCAP_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders")
     if(COMOCAP_BUILD_TESTS)
-      # The command line: frames written, and bad input refused with exit code 2 (1 for what is not
-      # done yet: --recording) and a message. The GLFW viewer runs in scripts/window-test.sh (Xvfb).
+      # The command line: frames written, and bad input refused with exit code 2 and a message
+      # (tests/render/render_cli_test.cpp draws a recording). The GLFW viewer runs in
+      # scripts/window-test.sh (Xvfb).
       set(avatars "${CMAKE_SOURCE_DIR}/samples/data/avatars/human-male.glb,${CMAKE_SOURCE_DIR}/samples/data/avatars/cryptovoxels_vrm0.vrm")
       set(render_cli_cases
         "reach|0|wrote 2 frames|--scenario reach --frames 46:47 --size 160x120 --camera contact --overlay transceivers,ellipsoids,links"
@@ -116,7 +117,7 @@ if(COMOCAP_BUILD_RENDER)
         "both_sources|2|exactly one of|--scenario reach --recording x.rec"
         "handshake|0|wrote 2 frames|--scenario handshake --frames 36:37 --size 128x128 --camera contact --overlay transceivers,ellipsoids,links"
         "bad_scenario|2|unknown scenario|--scenario dance"
-        "recording_not_yet|1|not available yet|--recording x.rec")
+        "recording_missing|2|missing.rec|--recording ${CMAKE_BINARY_DIR}/missing.rec")
       foreach(case ${render_cli_cases})
         string(REPLACE "|" ";" parts "${case}")
         list(GET parts 0 name)
