@@ -3,35 +3,20 @@
 
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <fstream>
-#include <sstream>
 #include <string>
+
+#include "common/run_tool.hpp"
 
 namespace {
 
-const std::string kTool = COMOCAP_BINARY_DIR "/bin/comocap";
+using comocap::testing::kTool;
+using comocap::testing::ToolRun;
 const std::string kData = COMOCAP_TEST_DATA_DIR "/sim/";
 const std::string kCmu = COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/";
 
-struct ToolRun {
-  int code;
-  std::string err;
-};
-
-ToolRun run(const std::string& args) {
-  // One file per test: CTest runs the tests of this file in parallel processes.
-  const std::string err_path = ::testing::TempDir() + "/comocap_cli_err_" +
-                               ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt";
-  const std::string cmd = kTool + " " + args + " > /dev/null 2> " + err_path;
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(err_path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
-}
+ToolRun run(const std::string& args) { return comocap::testing::run_tool(args); }
 
 class Cli : public ::testing::Test {
  protected:

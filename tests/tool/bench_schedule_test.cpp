@@ -1,35 +1,21 @@
 // `comocap bench schedule`: a quick run writes every figure it prints to its JSON file, and an
 // unwritable output is refused up front with exit code 2 and a message naming the path.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <string>
+
+#include "common/run_tool.hpp"
 
 namespace {
 
-const std::string kTool = COMOCAP_BINARY_DIR "/bin/comocap";
-
-struct ToolRun {
-  int code;
-  std::string err;
-};
-
-ToolRun run(const std::string& args) {
-  const std::string err_path = ::testing::TempDir() + "/comocap_bench_schedule_err_" +
-                               ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt";
-  const std::string cmd = kTool + " " + args + " > /dev/null 2> " + err_path;
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(err_path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
-}
+using comocap::testing::kTool;
+using comocap::testing::ToolRun;
+ToolRun run(const std::string& args) { return comocap::testing::run_tool(args); }
 
 class BenchSchedule : public ::testing::Test {
  protected:
