@@ -240,16 +240,22 @@ class DenseTextbook {
 
  public:
   double eigen_sink_ = 0.0;  // keeps the eigendecomposition from being optimised away
+  const Eigen::VectorXd& state() const { return x_; }
 };
 
 // Median cycle of the dense baseline over at most `max_cycles` cycles (or `budget_s` wall).
-double run_dense(const Workload& w, Method method, int max_cycles, double budget_s, int* measured) {
+// Median cycle of the dense baseline over at most `max_cycles` cycles (or `budget_s` wall), and
+// its RMS error against the truth after 0.5 s (NaN when the run stops before then).
+double run_dense(const Workload& w, Method method, int max_cycles, double budget_s, int* measured,
+                 double* rms_mm = nullptr) {
   Room room = make_room(w.users, w.anchors);
   DenseTextbook d(room, method);
   std::mt19937_64 rng(42);
   std::vector<RangeMeasurement> ms;
   std::vector<double> us;
-  double wall = 0.0;
+  std::vector<Vec3> p;
+  double wall = 0.0, sq = 0.0;
+  long n = 0;
   for (int k = 0; k < max_cycles; ++k) {
     measurements_for_cycle(w, room, k, rng, &ms);
     const auto start = Clock::now();
@@ -257,9 +263,17 @@ double run_dense(const Workload& w, Method method, int max_cycles, double budget
     const double t = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
     us.push_back(t);
     wall += t * 1e-6;
+    if ((k + 1) * kCycle >= 0.5) {
+      truth_at(room, (k + 1) * kCycle, &p);
+      for (size_t i = 0; i < p.size(); ++i) {
+        sq += (d.state().segment<3>(6 * static_cast<Eigen::Index>(i)) - p[i]).squaredNorm();
+        ++n;
+      }
+    }
     if (wall > budget_s) break;
   }
   *measured = static_cast<int>(us.size());
+  if (rms_mm) *rms_mm = n ? 1000.0 * std::sqrt(sq / static_cast<double>(n)) : std::nan("");
   return median(us);
 }
 
@@ -284,8 +298,8 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
   out["cycle_s"] = kCycle;
   out["workloads"] = nlohmann::json::array();
   std::printf("comocap bench filter (one core, %u on the machine)\n", cores);
-  std::printf("%-8s %-11s %5s %10s %12s %14s %9s %10s %8s %10s\n", "workload", "method", "users",
-              "meas/s", "cycle_us", "dense_us", "speedup", "realtime", "rms_mm", "vs_joint");
+  std::printf("%-8s %-11s %5s %10s %12s %14s %9s %10s %8s %10s %9s\n", "workload", "method", "users",
+              "meas/s", "cycle_us", "dense_us", "speedup", "realtime", "rms_mm", "vs_joint", "dense_rms");
   double flops_per_s = 0.0;  // measured dense rate, for the cost model
   for (const Workload& w : workloads) {
     if (!only.empty() && only != w.name) continue;
@@ -298,11 +312,14 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
       int dense_cycles = 0;
       double dense_us = std::nan("");
       bool dense_estimated = false;
+      double dense_rms = std::nan("");
       const double est_s = flops_per_s > 0 ? dense_flops(w.users * 13, r.measurements_per_s * kCycle) / flops_per_s : 0.0;
       if (skip_dense) {
         // nothing: the dense baseline is not run
       } else if (est_s < 30.0) {
-        dense_us = run_dense(w, m, w.name == "paper" ? 40 : 4, 30.0, &dense_cycles);
+        // On `paper` the baseline runs the whole workload, so that its accuracy is measured too.
+        const int max_cycles = w.name == "paper" ? static_cast<int>(std::lround(w.duration_s / kCycle)) : 4;
+        dense_us = run_dense(w, m, max_cycles, 30.0, &dense_cycles, &dense_rms);
         if (w.name == "paper" && m == Method::Joint) {
           flops_per_s = dense_flops(26, r.measurements_per_s * kCycle) / (dense_us * 1e-6);
         }
@@ -332,6 +349,7 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
                        {"cycles_measured", r.cycles},
                        {"dense_cycle_us_median", dense_us},
                        {"dense_cycles_measured", dense_cycles},
+                       {"dense_rms_mm", std::isnan(dense_rms) ? nlohmann::json(nullptr) : nlohmann::json(dense_rms)},
                        {"dense_estimated_from_flops", dense_estimated},
                        {"speedup_vs_dense", dense_us / r.cycle_us_median},
                        {"realtime_factor", r.realtime_factor},
@@ -339,9 +357,10 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
                        {"rms_mm_vs_joint", std::isnan(vs_joint) ? nlohmann::json(nullptr) : nlohmann::json(vs_joint)},
                        {"rms_ratio_to_joint", compare_with_joint ? nlohmann::json(r.rms_mm / joint.rms_mm) : nlohmann::json(nullptr)}};
       out["workloads"].push_back(j);
-      std::printf("%-8s %-11s %5d %10.0f %12.1f %13.0f%s %9.1f %10.2f %8.3f %10.3f\n", w.name.c_str(),
+      std::printf("%-8s %-11s %5d %10.0f %12.1f %13.0f%s %9.1f %10.2f %8.3f %10.3f %9.3f\n", w.name.c_str(),
                   filter::method_name(m), w.users, r.measurements_per_s, r.cycle_us_median, dense_us,
-                  dense_estimated ? "~" : " ", dense_us / r.cycle_us_median, r.realtime_factor, r.rms_mm, vs_joint);
+                  dense_estimated ? "~" : " ", dense_us / r.cycle_us_median, r.realtime_factor, r.rms_mm, vs_joint,
+                  dense_rms);
       std::fflush(stdout);
     }
     if (w.broadcast && cores > 1) {
