@@ -26,7 +26,7 @@ test: build
 	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 600 $(CTEST_ARGS)
 
 sanitize:
-	@$(MAKE) --no-print-directory test BUILD=build-sanitize CMAKE_FLAGS="-DCOMOCAP_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo" CTEST_ARGS="-LE 'install|nosanitize|render|slow-under-asan'"
+	@$(MAKE) --no-print-directory test BUILD=build-sanitize CMAKE_FLAGS="-DCOMOCAP_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo" CTEST_ARGS="-LE 'install|nosanitize|render|slow-under-asan|bench'"
 
 docs: deps
 	@scripts/build-docs.sh

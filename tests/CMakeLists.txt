@@ -19,11 +19,16 @@ function(comocap_add_layer_tests layer)
       COMOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data"
       COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}")
-    set(labels ${layer})
+    # One label a test (gtest_discover_tests of this CMake does not keep a list of them): the
+    # layer; "render" for the GL tests of the public API (make sanitize leaves GL out); "bench" for
+    # whole benchmark runs, seconds in Release and minutes under the sanitizers (left out there too).
+    set(label ${layer})
     if(layer STREQUAL "api" AND module STREQUAL "render")
-      list(APPEND labels render)
+      set(label render)
+    elseif(layer STREQUAL "tool" AND module MATCHES "^bench_")
+      set(label bench)
     endif()
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
   endforeach()
 endfunction()
 
