@@ -5,10 +5,13 @@
 #pragma once
 
 #include <cmath>
+#include <memory>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "core/rig.hpp"
+#include "filter/tracker.hpp"
 
 namespace comocap::bench {
 
@@ -73,6 +76,19 @@ inline void truth_at(const Room& r, double t, std::vector<Vec3>* out) {
   out->resize(r.body_ids.size());
   for (int u = 0; u < r.users; ++u)
     for (int k = 0; k < r.per_user; ++k) (*out)[static_cast<size_t>(u * r.per_user + k)] = body_point(r.users, u, k, t);
+}
+
+// A tracker for the room, every body transceiver started at its true position at t = 0 (1 cm,
+// 0.3 m/s), as the benchmarks compare filters after the start, not their initialisation.
+inline std::unique_ptr<filter::Tracker> started_tracker(const Room& room, filter::TrackerConfig config) {
+  config.max_pending = 1u << 20;
+  std::unique_ptr<filter::Tracker> t;
+  const Status s = filter::Tracker::create(room.rig, config, &t);
+  if (!s) throw std::runtime_error(s.message());
+  std::vector<Vec3> p;
+  truth_at(room, 0.0, &p);
+  for (size_t i = 0; i < p.size(); ++i) t->set_initial_state(room.body_ids[i], p[i], Vec3::Zero(), 0.01, 0.3);
+  return t;
 }
 
 // All pairs at time t (the paper's schedule): body-env and body-body, noise sigma.

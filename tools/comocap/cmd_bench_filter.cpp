@@ -71,13 +71,8 @@ FastResult run_fast(const Workload& w, Method method, double wall_budget_s, bool
   c.group_window = w.broadcast ? kCycle : 0.0;
   c.threads = threads;
   c.selection_fraction = selection_fraction;
-  c.max_pending = 1u << 20;
-  std::unique_ptr<filter::Tracker> t;
-  Status s = filter::Tracker::create(room.rig, c, &t);
-  if (!s) throw std::runtime_error(s.message());
+  std::unique_ptr<filter::Tracker> t = started_tracker(room, c);
   std::vector<Vec3> p;
-  truth_at(room, 0.0, &p);
-  for (size_t i = 0; i < p.size(); ++i) t->set_initial_state(room.body_ids[i], p[i], Vec3::Zero(), 0.01, 0.3);
   std::mt19937_64 rng(42);
   std::vector<RangeMeasurement> ms;
   ms.reserve(1u << 20);

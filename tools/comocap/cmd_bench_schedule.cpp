@@ -49,15 +49,10 @@ RunResult run_one(Policy policy, double slots_per_s, uint64_t seed, double durat
   c.method = filter::Method::MsComocap;
   c.group_window = kCycle;
   c.default_range_sigma = kSigma;
-  c.max_pending = 1u << 20;
-  std::unique_ptr<filter::Tracker> t;
-  Status s = filter::Tracker::create(room.rig, c, &t);
-  if (!s) throw std::runtime_error(s.message());
+  std::unique_ptr<filter::Tracker> t = started_tracker(room, c);
   std::vector<Vec3> p;
-  truth_at(room, 0.0, &p);
-  for (size_t i = 0; i < p.size(); ++i) t->set_initial_state(room.body_ids[i], p[i], Vec3::Zero(), 0.01, 0.3);
   std::unique_ptr<filter::Scheduler> scheduler;
-  s = filter::Scheduler::create(*t, &scheduler);
+  Status s = filter::Scheduler::create(*t, &scheduler);
   if (!s) throw std::runtime_error(s.message());
 
   const size_t nb = room.body_ids.size(), nt = nb + room.env_ids.size();
