@@ -73,8 +73,12 @@ target_compile_definitions(comocap_core PUBLIC COMOCAP_BUILDING_LIBRARY
   COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # ---- the published shared library: the C API only ------------------------------------------
+# The API layer is compiled once (an object library) into both the shared library and the
+# static archive the tool and the plugin use.
 file(GLOB COMOCAP_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/*.cpp)
-add_library(comocap SHARED ${COMOCAP_API_SOURCES})
+add_library(comocap_api_objects OBJECT ${COMOCAP_API_SOURCES})
+target_link_libraries(comocap_api_objects PRIVATE comocap_core comocap_warnings)
+add_library(comocap SHARED $<TARGET_OBJECTS:comocap_api_objects>)
 add_library(comocap::comocap ALIAS comocap)
 target_link_libraries(comocap PRIVATE comocap_core comocap_warnings)
 target_include_directories(comocap PUBLIC
@@ -85,7 +89,7 @@ target_link_options(comocap PRIVATE
   -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map -Wl,--no-undefined)
 set_property(TARGET comocap APPEND PROPERTY LINK_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map)
 # The API layer's object code is also used in-tree by the tool (static, all symbols).
-add_library(comocap_api_static STATIC ${COMOCAP_API_SOURCES})
+add_library(comocap_api_static STATIC $<TARGET_OBJECTS:comocap_api_objects>)
 target_link_libraries(comocap_api_static PUBLIC comocap_core PRIVATE comocap_warnings)
 
 # ---- the renderer (OpenGL 3.3 core; OSMesa off-screen, GLFW window) --------------------------

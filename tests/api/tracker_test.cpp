@@ -197,12 +197,14 @@ TEST(CApi, TracksAndReportsRelativePositions) {
   ASSERT_EQ(comocap_tracker_get_state(t, 201, &s), COMOCAP_SUCCESS);
   double p[3];
   truth(1, 1, p);
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.position[a], p[a], 0.003);
+  // Noise-free ranges of a static pose: the multilateration start is exact and every update
+  // agrees with it, so what is left is rounding and linearisation (micrometres, not millimetres).
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.position[a], p[a], 1e-5);
   comocap_relative_position r = COMOCAP_RELATIVE_POSITION_INIT;
   ASSERT_EQ(comocap_tracker_get_relative(t, 100, 201, &r), COMOCAP_SUCCESS);
   double q[3];
   truth(0, 0, q);
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(r.offset[a], p[a] - q[a], 0.003);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(r.offset[a], p[a] - q[a], 1e-5);
   EXPECT_GT(r.covariance[0], 0.0);
   EXPECT_EQ(r.covariance[1], r.covariance[3]);
   comocap_user_status us = COMOCAP_USER_STATUS_INIT;
