@@ -4,11 +4,17 @@
 
 #include <gtest/gtest.h>
 
+#include <pthread.h>
+
+#include <cfloat>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 
 #include "avatar/world.hpp"
+#include "core/limits.hpp"
 
 namespace comocap::avatar {
 namespace {
@@ -238,6 +244,313 @@ TEST(GltfImportBadInput, MissingFileAndEmptyMemory) {
   EXPECT_EQ(load_avatar_from_memory(reinterpret_cast<const uint8_t*>(junk.data()), junk.size(), "junk", ImportOptions(), &m).code(),
             COMOCAP_ERROR_AVATAR_LOAD);
   expect_untouched(m);
+}
+
+// ---- hostile structure: nesting, long chains, degenerate transforms ----------------------------
+
+// A minimal humanoid (the 15 required bones, Blender names, a skin over them) below `links` chain
+// nodes. The chain runs root-last: the scene root is link links-1, link k's child is link k-1,
+// link 0's child is the hips (the worst order for a walk that propagates by index). `transform`
+// gives each node's transform members (default: a translation); `root_extra` is appended to the
+// root object (e.g. an "extras" member).
+struct BoneSpec { const char* name; int parent; double x, y, z; };
+const BoneSpec kBones[] = {
+    {"hips", -1, 0, 1, 0},          {"spine", 0, 0, 0.2, 0},          {"head", 1, 0, 0.4, 0},
+    {"upper_arm.L", 1, 0.2, 0.3, 0}, {"forearm.L", 3, 0.3, 0, 0},     {"hand.L", 4, 0.25, 0, 0},
+    {"upper_arm.R", 1, -0.2, 0.3, 0}, {"forearm.R", 6, -0.3, 0, 0},   {"hand.R", 7, -0.25, 0, 0},
+    {"thigh.L", 0, 0.1, -0.05, 0},   {"shin.L", 9, 0, -0.45, 0},      {"foot.L", 10, 0, -0.45, 0.05},
+    {"thigh.R", 0, -0.1, -0.05, 0},  {"shin.R", 12, 0, -0.45, 0},     {"foot.R", 13, 0, -0.45, 0.05},
+};
+constexpr int kBoneNodes = sizeof(kBones) / sizeof(kBones[0]);
+
+std::string humanoid_gltf(int links, const std::function<std::string(int)>& transform = nullptr,
+                          const std::string& root_extra = "", bool hidden_leaf = false) {
+  const int hips = links, total = links + kBoneNodes + (hidden_leaf ? 1 : 0);
+  std::string j = R"({"asset":{"version":"2.0","generator":"gltf_import_test"},"scene":0,"scenes":[{"nodes":[)" +
+                  std::to_string(links > 0 ? links - 1 : hips) + "]}],\"nodes\":[";
+  auto tr = [&](int i, const std::string& def) { return transform ? transform(i) : def; };
+  for (int k = 0; k < links; ++k) {
+    j += "{\"name\":\"link" + std::to_string(k) + "\",\"children\":[" + std::to_string(k > 0 ? k - 1 : hips) + "]";
+    const std::string t = tr(k, "\"translation\":[0,0.00001,0]");
+    j += (t.empty() ? "" : "," + t) + "},";
+  }
+  for (int b = 0; b < kBoneNodes; ++b) {
+    const int i = hips + b;
+    j += "{\"name\":\"" + std::string(kBones[b].name) + "\"";
+    std::string children;
+    for (int c = 0; c < kBoneNodes; ++c)
+      if (kBones[c].parent == b) children += (children.empty() ? "" : ",") + std::to_string(hips + c);
+    if (hidden_leaf && b == 2) children += (children.empty() ? "" : ",") + std::to_string(total - 1);
+    if (!children.empty()) j += ",\"children\":[" + children + "]";
+    char t[128];
+    std::snprintf(t, sizeof t, "\"translation\":[%g,%g,%g]", kBones[b].x, kBones[b].y, kBones[b].z);
+    const std::string member = tr(i, t);
+    j += (member.empty() ? "" : "," + member) + "}" + (i + 1 < total ? "," : "");
+  }
+  if (hidden_leaf) j += R"({"name":"hidden","scale":[0,0,0]})";
+  j += "],\"skins\":[{\"joints\":[";
+  for (int b = 0; b < kBoneNodes; ++b) j += (b ? "," : "") + std::to_string(hips + b);
+  j += "]}]" + root_extra + "}";
+  return j;
+}
+
+// The same JSON as a binary glTF (.glb): header, JSON chunk padded with spaces, no BIN chunk.
+std::string glb(std::string json) {
+  while (json.size() % 4) json += ' ';
+  std::string out(20, '\0');
+  auto put = [&](size_t at, uint32_t v) { for (int k = 0; k < 4; ++k) out[at + k] = static_cast<char>(v >> (8 * k)); };
+  std::memcpy(&out[0], "glTF", 4);
+  put(4, 2);
+  put(8, static_cast<uint32_t>(20 + json.size()));
+  put(12, static_cast<uint32_t>(json.size()));
+  std::memcpy(&out[16], "JSON", 4);
+  return out + json;
+}
+
+Status load_bytes(const std::string& bytes, const std::string& name, Model* m, const ImportOptions& options = ImportOptions()) {
+  return load_avatar_from_memory(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), name, options, m);
+}
+
+// Runs the load on a thread with a 256 KB stack: a parser that recursed per nesting level would
+// overflow it (and crash the test) long before 10,000 levels.
+Status load_on_small_stack(const std::string& bytes, const std::string& name, const ImportOptions& options = ImportOptions()) {
+  struct Job { const std::string* bytes; const std::string* name; const ImportOptions* options; Status st; Model m; };
+  Job job{&bytes, &name, &options, Status::ok(), Model()};
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  EXPECT_EQ(pthread_attr_setstacksize(&attr, 256 * 1024), 0);
+  pthread_t thread;
+  const int rc = pthread_create(&thread, &attr, [](void* p) -> void* {
+    Job* j = static_cast<Job*>(p);
+    j->st = load_bytes(*j->bytes, *j->name, &j->m, *j->options);
+    return nullptr;
+  }, &job);
+  pthread_attr_destroy(&attr);
+  EXPECT_EQ(rc, 0);
+  if (rc == 0) pthread_join(thread, nullptr);
+  return job.st;
+}
+
+std::string nested_arrays(int depth) { return std::string(depth, '[') + std::string(depth, ']'); }
+
+TEST(GltfImportHostile, DeepNestingRefusedWithoutRecursion) {
+  const std::string prefix = R"({"asset":{"version":"2.0"},"extras":)";
+  for (int depth : {10000, 100000}) {
+    const std::string json = prefix + nested_arrays(depth) + "}";
+    // The root object is level 1, "extras" level 2: level kMaxJsonDepth + 1 is the
+    // kMaxJsonDepth-th '['.
+    const size_t at = prefix.size() + limits::kMaxJsonDepth - 1;
+    for (bool binary : {false, true}) {
+      const std::string name = std::string("deep") + std::to_string(depth) + (binary ? ".glb" : ".gltf");
+      const Status st = load_on_small_stack(binary ? glb(json) : json, name);
+      EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD) << name;
+      EXPECT_NE(st.message().find(name), std::string::npos) << st.message();
+      EXPECT_NE(st.message().find("byte offset " + std::to_string(at + (binary ? 20 : 0))), std::string::npos) << st.message();
+      EXPECT_NE(st.message().find("deeper than 64 levels"), std::string::npos) << st.message();
+      EXPECT_NE(st.message().find("limits::kMaxJsonDepth"), std::string::npos) << st.message();
+    }
+  }
+  // A bone map is JSON too.
+  ImportOptions options;
+  options.bone_map_json = "{\"humanoid\":" + nested_arrays(100000) + "}";
+  const Status st = load_on_small_stack(humanoid_gltf(0), "mapped.gltf", options);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_PARSE);
+  EXPECT_NE(st.message().find("limits::kMaxJsonDepth"), std::string::npos) << st.message();
+}
+
+TEST(GltfImportHostile, NestingAtTheLimitLoadsOnASmallStack) {
+  // Root level 1, "extras" 2: 63 arrays reach level 64 exactly.
+  for (bool binary : {false, true}) {
+    const std::string json = humanoid_gltf(2, nullptr, ",\"extras\":" + nested_arrays(limits::kMaxJsonDepth - 1));
+    Status st = load_on_small_stack(binary ? glb(json) : json, "at_limit");
+    EXPECT_TRUE(st) << st.message();
+    const std::string over = humanoid_gltf(2, nullptr, ",\"extras\":" + nested_arrays(limits::kMaxJsonDepth));
+    st = load_on_small_stack(binary ? glb(over) : over, "over_limit");
+    EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+    EXPECT_NE(st.message().find("limits::kMaxJsonDepth"), std::string::npos) << st.message();
+  }
+}
+
+TEST(GltfImportHostile, BracketsInsideStringsDoNotCount) {
+  // An escaped quote keeps the brackets inside the string: loads.
+  std::string json = humanoid_gltf(0);
+  const std::string gen = "\"generator\":\"gltf_import_test\"";
+  std::string inside = "\"generator\":\"x\\\"" + std::string(200, '[') + "\\\\\\\"{{{\"";
+  json.replace(json.find(gen), gen.size(), inside);
+  Model m;
+  Status st = load_bytes(json, "strings.gltf", &m);
+  EXPECT_TRUE(st) << st.message();
+  // An escaped backslash ends the string: the brackets after it nest for real.
+  const std::string after = humanoid_gltf(0, nullptr, ",\"x\":\"a\\\\\"," + std::string("\"extras\":") + nested_arrays(100));
+  st = load_on_small_stack(after, "escaped_backslash.gltf");
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("limits::kMaxJsonDepth"), std::string::npos) << st.message();
+}
+
+TEST(GltfImportHostile, GlbChunkTableCheckedAgainstTheSize) {
+  const std::string good = glb(humanoid_gltf(0));
+  Model m = sentinel();
+  ASSERT_TRUE(load_bytes(good, "good.glb", &m));
+  // A second chunk whose length runs past the end.
+  std::string bad = good;
+  const uint32_t total = static_cast<uint32_t>(bad.size() + 12);
+  bad += std::string("\xff\xff\x00\x00" "BIN\0" "abcd", 12);
+  for (int k = 0; k < 4; ++k) bad[8 + k] = static_cast<char>(total >> (8 * k));
+  m = sentinel();
+  Status st = load_bytes(bad, "chunks.glb", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("chunk 1 at byte offset " + std::to_string(good.size())), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("runs past the end"), std::string::npos) << st.message();
+  expect_untouched(m);
+  // The first chunk not JSON.
+  bad = good;
+  std::memcpy(&bad[16], "BIN\0", 4);
+  st = load_bytes(bad, "first.glb", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("byte offset 16"), std::string::npos) << st.message();
+}
+
+TEST(GltfImportHostile, CountsRefusedBeforeAllocation) {
+  // More top-level nodes than kMaxGltfNodes: the pre-scan stops at the first one over.
+  std::string json = R"({"asset":{"version":"2.0"},"nodes":[)";
+  for (int i = 0; i <= limits::kMaxGltfNodes; ++i) json += i ? ",{}" : "{}";
+  json += "]}";
+  Model m = sentinel();
+  Status st = load_bytes(json, "many.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("\"nodes\" has more than 65536 entries (limits::kMaxGltfNodes)"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("byte offset " + std::to_string(json.size() - 4)), std::string::npos) << st.message();
+  // The key written with an escape gets past the scan, not past the count tinygltf returns.
+  std::string escaped = json;
+  escaped.replace(escaped.find("\"nodes\""), 7, "\"nod\\u0065s\"");
+  st = load_bytes(escaped, "escaped.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("65537 nodes, more than the limit of 65536 (limits::kMaxGltfNodes)"), std::string::npos) << st.message();
+  // Joints of one skin.
+  std::string joints = R"({"asset":{"version":"2.0"},"nodes":[{"name":"a"}],"skins":[{"joints":[0)";
+  for (int i = 0; i < limits::kMaxGltfJointsPerSkin; ++i) joints += ",0";
+  joints += "]}]}";
+  st = load_bytes(joints, "joints.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("skin 0: 4097 joints, more than the limit of 4096 (limits::kMaxGltfJointsPerSkin)"), std::string::npos)
+      << st.message();
+  expect_untouched(m);
+}
+
+TEST(GltfImportHostile, FileSizeCheckedBeforeReading) {
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / "comocap_gltf_import_huge.glb";
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << "glTF";
+  }
+  std::filesystem::resize_file(path, limits::kMaxAvatarFileBytes + 1);  // sparse: nothing is written
+  Model m = sentinel();
+  const Status st = load_avatar(path.string(), &m);
+  std::filesystem::remove(path);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find(path.string()), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("limits::kMaxAvatarFileBytes"), std::string::npos) << st.message();
+  expect_untouched(m);
+}
+
+TEST(GltfImportHostile, LongParentChainLoads) {
+  // 50,000 links above the humanoid, listed root-last. Quadratic walks took minutes here.
+  const int links = 50000;
+  Model m;
+  const Status st = load_bytes(humanoid_gltf(links), "chain.gltf", &m);
+  ASSERT_TRUE(st) << st.message();
+  ASSERT_EQ(m.nodes.size(), size_t(links + kBoneNodes));
+  EXPECT_EQ(m.nodes[0].parent, 1);
+  EXPECT_EQ(m.nodes[links - 1].parent, -1);
+  const std::vector<int> order = parent_first_order(m);
+  ASSERT_EQ(order.size(), m.nodes.size());
+  std::vector<char> placed(m.nodes.size(), 0);
+  for (int i : order) {
+    if (m.nodes[i].parent >= 0) {
+      ASSERT_TRUE(placed[m.nodes[i].parent]) << i;
+    }
+    placed[i] = 1;
+  }
+  EXPECT_EQ(order.front(), links - 1);
+  // The hips sit 50,000 x 0.00001 m above the chain's root, plus their own 1 m.
+  const Matrix4dVector world = rest_world_matrices(m);
+  EXPECT_NEAR(world[bone(m, HumanBone::Hips)](1, 3), 1.5, 1e-6);
+  // Over the node limit: refused by it.
+  Model over = sentinel();
+  const Status st_over = load_bytes(humanoid_gltf(limits::kMaxGltfNodes), "long.gltf", &over);
+  EXPECT_EQ(st_over.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st_over.message().find("limits::kMaxGltfNodes"), std::string::npos) << st_over.message();
+  expect_untouched(over);
+}
+
+TEST(GltfImportHostile, CyclesAndSecondParentsNamed) {
+  Model m = sentinel();
+  Status st = load_bytes(R"({"asset":{"version":"2.0"},"nodes":[{"name":"a","children":[1]},{"name":"b","children":[2]},{"name":"c","children":[0]}]})",
+                         "cycle.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 0 'a' is in a cycle"), std::string::npos) << st.message();
+  st = load_bytes(R"({"asset":{"version":"2.0"},"nodes":[{"name":"a","children":[2]},{"name":"b","children":[2]},{"name":"c"}]})",
+                  "two_parents.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 2 'c' has more than one parent"), std::string::npos) << st.message();
+  expect_untouched(m);
+}
+
+std::string diagonal_matrix(double d) {
+  char b[256];
+  std::snprintf(b, sizeof b, "\"matrix\":[%.17g,0,0,0, 0,%.17g,0,0, 0,0,%.17g,0, 0,0.1,0,1]", d, d, d);
+  return b;
+}
+
+TEST(GltfImportHostile, HugeMatricesRefusedNamingTheNode) {
+  // Hips and spine each finite (1e200) in double, their product is not, and neither fits the
+  // single precision the renderer and the skinning matrices use: refused at the hips.
+  Model m = sentinel();
+  Status st = load_bytes(humanoid_gltf(0, [](int i) { return i <= 1 ? diagonal_matrix(1e200) : "\"translation\":[0,0.1,0]"; }),
+                         "huge.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("huge.gltf: node 0 'hips': rest local matrix is not finite"), std::string::npos) << st.message();
+  // Entries at DBL_MAX in one node.
+  st = load_bytes(humanoid_gltf(0, [](int i) { return i == 0 ? diagonal_matrix(DBL_MAX) : "\"translation\":[0,0.1,0]"; }),
+                  "dblmax.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 0 'hips'"), std::string::npos) << st.message();
+  // Finite in double (1e40 at link1), not in single precision.
+  st = load_bytes(humanoid_gltf(3, [](int i) { return i < 3 ? "\"scale\":[1e20,1e20,1e20]" : "\"translation\":[0,0.1,0]"; }),
+                  "float.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 1 'link1': rest world matrix is not finite"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("single precision"), std::string::npos) << st.message();
+  expect_untouched(m);
+}
+
+TEST(GltfImportHostile, ZeroScaleChainsRefusedNamingTheNode) {
+  // Every link of the chain above the humanoid scaled to nothing: refused at the chain's root.
+  Model m = sentinel();
+  Status st = load_bytes(humanoid_gltf(20, [](int i) { return i < 20 ? "\"scale\":[0,0,0]" : "\"translation\":[0,0.1,0]"; }),
+                         "zero_chain.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 19 'link19': a humanoid bone or its ancestor has a zero"), std::string::npos) << st.message();
+  // A zero scale on one bone (the spine); one so small that the renderer's column norm (a sum of
+  // squares in single precision) underflows; a flattening one (a singular world matrix).
+  st = load_bytes(humanoid_gltf(0, [](int i) { return i == 1 ? "\"scale\":[1,0,1]" : "\"translation\":[0,0.1,0]"; }),
+                  "zero_spine.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 1 'spine'"), std::string::npos) << st.message();
+  st = load_bytes(humanoid_gltf(0, [](int i) { return i == 5 ? "\"scale\":[1e-30,1,1]" : "\"translation\":[0,0.1,0]"; }),
+                  "tiny_hand.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 5 'hand.L': a humanoid bone or its ancestor has a zero (or vanishing) scale"), std::string::npos)
+      << st.message();
+  st = load_bytes(humanoid_gltf(0, [](int i) { return i == 0 ? "\"scale\":[1,1e-12,1]" : "\"translation\":[0,0.1,0]"; }),
+                  "flat_hips.gltf", &m);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_AVATAR_LOAD);
+  EXPECT_NE(st.message().find("node 0 'hips': a humanoid bone or its ancestor has a singular"), std::string::npos) << st.message();
+  expect_untouched(m);
+  // A zero-scaled leaf that is no bone's ancestor (a hidden part) still loads.
+  Model ok;
+  st = load_bytes(humanoid_gltf(0, nullptr, "", true), "hidden_leaf.gltf", &ok);
+  EXPECT_TRUE(st) << st.message();
 }
 
 // Inputs the fuzzer kept (tests/fuzz/corpus/avatar/): each must load or fail cleanly.

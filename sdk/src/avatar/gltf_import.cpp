@@ -1,18 +1,27 @@
 // glTF/VRM import (see gltf_import.hpp). tinygltf parses the file; everything it hands back is
 // validated here before it reaches avatar::Model: indices in range, accessors inside their buffers,
-// finite numbers, an acyclic node graph, skins whose joints are in the scene.
+// finite numbers, an acyclic node graph, skins whose joints are in the scene, rest-pose matrices
+// that are finite. Before tinygltf sees the bytes, check_gltf_bytes scans them (sizes, the GLB
+// chunk table, the JSON's nesting and array sizes) without recursion: tinygltf's JSON parser
+// recurses once per nesting level. Every walk of the node hierarchy here is iterative and linear.
 #include "avatar/gltf_import.hpp"
 
 #include <tiny_gltf.h>
 
+#include <Eigen/QR>
 #include <algorithm>
 #include <cctype>
+#include <cfloat>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
+
+#include "avatar/world.hpp"
+#include "core/limits.hpp"
 
 namespace comocap::avatar {
 namespace {
@@ -32,6 +41,126 @@ Status load_error(const std::string& source, const std::string& what) {
 
 bool finite(double v) { return std::isfinite(v); }
 
+std::string node_label(const Model& m, int i) { return "node " + std::to_string(i) + " '" + m.nodes[i].name + "'"; }
+
+// ---- the byte pre-scan ------------------------------------------------------------------------
+
+// Top-level glTF arrays with their own limit; every other top-level array has kMaxGltfArrayEntries.
+struct ArrayLimit {
+  const char* key;
+  int limit;
+  const char* limit_name;
+};
+constexpr ArrayLimit kArrayLimits[] = {
+    {"nodes", limits::kMaxGltfNodes, "limits::kMaxGltfNodes"},
+    {"meshes", limits::kMaxGltfMeshes, "limits::kMaxGltfMeshes"},
+    {"skins", limits::kMaxGltfSkins, "limits::kMaxGltfSkins"},
+    {"accessors", limits::kMaxGltfAccessors, "limits::kMaxGltfAccessors"},
+};
+constexpr ArrayLimit kOtherArrays = {"", limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"};
+
+const ArrayLimit& array_limit(const std::string& key) {
+  for (const ArrayLimit& a : kArrayLimits)
+    if (key == a.key) return a;
+  return kOtherArrays;
+}
+
+// One pass over the bytes, no recursion, no allocation beyond the current top-level key: nesting
+// depth of arrays and objects outside strings (a backslash escapes the next byte in a string) and,
+// when `gltf`, the entries of each array that is a member of the root object.
+Status scan_json(const char* text, size_t size, size_t offset, const std::string& name, comocap_result code, bool gltf) {
+  auto refuse = [&](size_t at, const std::string& what) {
+    return Status(code, name + ": byte offset " + std::to_string(offset + at) + ": " + what);
+  };
+  if (size > limits::kMaxGltfJsonBytes)
+    return refuse(0, "the JSON is " + std::to_string(size) + " bytes, more than the limit of " +
+                         std::to_string(limits::kMaxGltfJsonBytes) + " (limits::kMaxGltfJsonBytes)");
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  // Top-level member keys: the last string closed at depth 1 becomes the key at its ':'.
+  bool capturing = false, plain = true;
+  size_t string_start = 0;
+  std::string last_string, key;
+  const ArrayLimit* counting = nullptr;  // the top-level array being counted, at depth 2
+  long long count = 0;
+  bool expect_value = false;
+  auto value_starts = [&](size_t at) -> Status {
+    if (depth != 2 || counting == nullptr || !expect_value) return Status::ok();
+    expect_value = false;
+    if (++count > counting->limit)
+      return refuse(at, "top-level array \"" + key + "\" has more than " + std::to_string(counting->limit) +
+                            " entries (" + counting->limit_name + ")");
+    return Status::ok();
+  };
+  for (size_t i = 0; i < size; ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+        plain = false;
+      } else if (c == '"') {
+        in_string = false;
+        if (capturing) {
+          // Keys with escapes are not matched here; the counts tinygltf returns are checked again.
+          last_string = plain ? std::string(text + string_start, i - string_start) : std::string();
+          capturing = false;
+        }
+      }
+      continue;
+    }
+    switch (c) {
+      case '"':
+        COMOCAP_RETURN_IF_ERROR(value_starts(i));
+        in_string = true;
+        if (depth == 1 && gltf) {
+          capturing = true;
+          plain = true;
+          string_start = i + 1;
+        }
+        break;
+      case '[':
+      case '{':
+        COMOCAP_RETURN_IF_ERROR(value_starts(i));
+        if (++depth > limits::kMaxJsonDepth)
+          return refuse(i, "the JSON nests deeper than " + std::to_string(limits::kMaxJsonDepth) +
+                               " levels of arrays and objects (limits::kMaxJsonDepth)");
+        if (depth == 2 && c == '[' && gltf && !key.empty()) {
+          counting = &array_limit(key);
+          count = 0;
+          expect_value = true;
+        }
+        break;
+      case ']':
+      case '}':
+        if (depth > 0) --depth;
+        if (depth < 2) counting = nullptr;
+        break;
+      case ':':
+        if (depth == 1) key = last_string;
+        break;
+      case ',':
+        if (depth == 2) expect_value = true;
+        break;
+      case ' ': case '\t': case '\n': case '\r':
+        break;
+      default:  // a number, true, false, null (or junk, which tinygltf reports)
+        COMOCAP_RETURN_IF_ERROR(value_starts(i));
+        break;
+    }
+  }
+  return Status::ok();
+}
+
+uint32_t le32(const uint8_t* p) { return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24; }
+
+std::string hex32(uint32_t v) {
+  char b[16];
+  std::snprintf(b, sizeof b, "0x%08x", v);
+  return b;
+}
+
 // ---- accessors ------------------------------------------------------------------------------
 
 // Reads accessor `index` as `width` doubles per element (normalised integers scaled to [0,1]).
@@ -47,9 +176,9 @@ Status read_accessor(const tinygltf::Model& g, int index, int width, const std::
     return load_error(source, where + ": has " + std::to_string(components) + " components of type " +
                                   std::to_string(a.componentType) + ", expected " + std::to_string(width));
   if (a.sparse.isSparse) return load_error(source, where + ": sparse accessors are not supported");
-  constexpr size_t kMaxElements = size_t(1) << 24;  // far above any avatar; stops absurd counts
-  if (a.count > kMaxElements)
-    return load_error(source, where + ": " + std::to_string(a.count) + " elements is more than this importer accepts");
+  if (a.count > limits::kMaxAccessorElements)
+    return load_error(source, where + ": " + std::to_string(a.count) + " elements, more than the limit of " +
+                                  std::to_string(limits::kMaxAccessorElements) + " (limits::kMaxAccessorElements)");
   if (a.count == 0 || a.bufferView < 0) {  // no view: all zeros per the spec
     out->assign(a.count * static_cast<size_t>(width), 0.0);
     return Status::ok();
@@ -102,6 +231,10 @@ Status read_accessor(const tinygltf::Model& g, int index, int width, const std::
 // ---- nodes ------------------------------------------------------------------------------------
 
 Status import_nodes(const tinygltf::Model& g, const std::string& source, Model* m) {
+  // The pre-scan counted the top-level arrays; a key written with escapes is counted only here.
+  if (g.nodes.size() > static_cast<size_t>(limits::kMaxGltfNodes))
+    return load_error(source, std::to_string(g.nodes.size()) + " nodes, more than the limit of " +
+                                  std::to_string(limits::kMaxGltfNodes) + " (limits::kMaxGltfNodes)");
   const int n = static_cast<int>(g.nodes.size());
   if (n == 0) return load_error(source, "no nodes");
   m->nodes.assign(n, Node());
@@ -122,6 +255,9 @@ Status import_nodes(const tinygltf::Model& g, const std::string& source, Model* 
       node.translation = mat.block<3, 1>(0, 3);
       node.rotation = Eigen::Quaterniond(rotation).normalized();
       node.scale = scaling.diagonal();
+      // Finite entries near DBL_MAX can overflow inside the decomposition.
+      if (!rotation.allFinite() || !scaling.allFinite() || !node.rotation.coeffs().allFinite())
+        return load_error(source, where + ": matrix cannot be decomposed into finite translation, rotation and scale");
     } else if (!gn.matrix.empty()) {
       return load_error(source, where + ": matrix has " + std::to_string(gn.matrix.size()) + " numbers, not 16");
     } else {
@@ -155,35 +291,41 @@ Status import_nodes(const tinygltf::Model& g, const std::string& source, Model* 
       m->nodes[c].parent = i;
     }
   }
-  // Cycles: walking up from any node must reach a root within n steps.
+  // Cycles: walk up from each node not yet settled, marking the walk; meeting the walk itself is a
+  // cycle, meeting a settled node or a root settles the walk. Each node is walked once: O(n).
+  std::vector<uint8_t> state(n, 0);  // 0 unvisited, 1 on the current walk, 2 settled
+  std::vector<int> walk;
   for (int i = 0; i < n; ++i) {
-    int p = i, steps = 0;
-    while (p != -1 && steps <= n) { p = m->nodes[p].parent; ++steps; }
-    if (p != -1) return load_error(source, "node " + std::to_string(i) + " '" + m->nodes[i].name + "' is in a cycle");
+    walk.clear();
+    int p = i;
+    while (p != -1 && state[p] == 0) {
+      state[p] = 1;
+      walk.push_back(p);
+      p = m->nodes[p].parent;
+    }
+    if (p != -1 && state[p] == 1) return load_error(source, node_label(*m, p) + " is in a cycle");
+    for (int w : walk) state[w] = 2;
   }
   return Status::ok();
 }
 
-// Nodes reachable from the default scene (or every root when the file has no scene).
+// Nodes reachable from the default scene (or every root when the file has no scene): one
+// breadth-first pass down the children lists import_nodes checked, O(n).
 std::vector<char> scene_membership(const tinygltf::Model& g, const Model& m) {
   const int n = static_cast<int>(m.nodes.size());
   std::vector<char> in(n, 0);
-  std::vector<int> roots;
+  std::vector<int> queue;
   if (!g.scenes.empty()) {
     const int s = (g.defaultScene >= 0 && g.defaultScene < static_cast<int>(g.scenes.size())) ? g.defaultScene : 0;
     for (int r : g.scenes[s].nodes)
-      if (r >= 0 && r < n) roots.push_back(r);
+      if (r >= 0 && r < n && !in[r]) { in[r] = 1; queue.push_back(r); }
   } else {
     for (int i = 0; i < n; ++i)
-      if (m.nodes[i].parent == -1) roots.push_back(i);
+      if (m.nodes[i].parent == -1) { in[i] = 1; queue.push_back(i); }
   }
-  for (int r : roots) in[r] = 1;
-  // Parents precede nothing in particular, so propagate until stable (n is small; acyclic).
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (int i = 0; i < n; ++i)
-      if (!in[i] && m.nodes[i].parent >= 0 && in[m.nodes[i].parent]) { in[i] = 1; changed = true; }
-  }
+  for (size_t head = 0; head < queue.size(); ++head)
+    for (int c : g.nodes[queue[head]].children)
+      if (!in[c]) { in[c] = 1; queue.push_back(c); }
   return in;
 }
 
@@ -194,6 +336,9 @@ Status import_skins(const tinygltf::Model& g, const std::string& source, const s
     const std::string where = "skin " + std::to_string(s) + (gs.name.empty() ? "" : " '" + gs.name + "'");
     Skin skin;
     if (gs.joints.empty()) return load_error(source, where + ": has no joints");
+    if (gs.joints.size() > static_cast<size_t>(limits::kMaxGltfJointsPerSkin))
+      return load_error(source, where + ": " + std::to_string(gs.joints.size()) + " joints, more than the limit of " +
+                                    std::to_string(limits::kMaxGltfJointsPerSkin) + " (limits::kMaxGltfJointsPerSkin)");
     for (int j : gs.joints) {
       if (j < 0 || j >= n) return load_error(source, where + ": joint node " + std::to_string(j) + " does not exist");
       if (!in_scene[j])
@@ -502,6 +647,11 @@ Status check_required(const Model& m, const std::string& source) {
 
 Status bone_map_into(const std::string& json_text, const std::string& source, const Model& m,
                      std::array<int, kBoneCount>* humanoid) {
+  if (json_text.size() > limits::kMaxBoneMapBytes)
+    return Status(COMOCAP_ERROR_PARSE, source + ": bone map is " + std::to_string(json_text.size()) +
+                                           " bytes, more than the limit of " + std::to_string(limits::kMaxBoneMapBytes) +
+                                           " (limits::kMaxBoneMapBytes)");
+  COMOCAP_RETURN_IF_ERROR(scan_json(json_text.data(), json_text.size(), 0, source, COMOCAP_ERROR_PARSE, false));
   nlohmann::json j = nlohmann::json::parse(json_text, nullptr, false);
   if (j.is_discarded()) return Status(COMOCAP_ERROR_PARSE, source + ": bone map is not valid JSON");
   if (!j.is_object() || !j.contains("humanoid") || !j["humanoid"].is_object())
@@ -525,19 +675,119 @@ Status bone_map_into(const std::string& json_text, const std::string& source, co
   return Status::ok();
 }
 
-Status read_text_file(const std::string& path, std::string* out) {
+// Reads a whole file of at most `max_bytes`: a regular file's size is checked before anything is
+// read, and any other file (a pipe) is read no further than the limit.
+Status read_text_file(const std::string& path, size_t max_bytes, const char* limit_name, comocap_result too_big,
+                      std::string* out) {
   std::ifstream f(path, std::ios::binary);
   if (!f) return Status(COMOCAP_ERROR_FILE_IO, path + ": cannot open");
-  std::ostringstream ss;
-  ss << f.rdbuf();
+  auto refuse = [&](const std::string& bytes) {
+    return Status(too_big, path + ": " + bytes + " bytes, more than the limit of " + std::to_string(max_bytes) + " (" +
+                               limit_name + ")");
+  };
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(path, ec)) {
+    const uintmax_t bytes = std::filesystem::file_size(path, ec);
+    if (!ec && bytes > max_bytes) return refuse(std::to_string(bytes));
+  }
+  std::string text;
+  char buffer[1 << 14];
+  while (f.read(buffer, sizeof buffer) || f.gcount() > 0) {
+    const size_t got = static_cast<size_t>(f.gcount());
+    if (got > max_bytes - text.size()) return refuse("more than " + std::to_string(max_bytes));
+    text.append(buffer, got);
+  }
   if (f.bad()) return Status(COMOCAP_ERROR_FILE_IO, path + ": read failed");
-  *out = ss.str();
+  *out = std::move(text);
+  return Status::ok();
+}
+
+// The counts tinygltf returns against the same limits as the pre-scan (authoritative: the scan
+// does not decode keys written with escapes).
+Status check_counts(const tinygltf::Model& g, const std::string& source) {
+  struct Count { const char* what; size_t n; size_t limit; const char* limit_name; };
+  const Count counts[] = {
+      {"meshes", g.meshes.size(), limits::kMaxGltfMeshes, "limits::kMaxGltfMeshes"},
+      {"skins", g.skins.size(), limits::kMaxGltfSkins, "limits::kMaxGltfSkins"},
+      {"accessors", g.accessors.size(), limits::kMaxGltfAccessors, "limits::kMaxGltfAccessors"},
+      {"buffer views", g.bufferViews.size(), limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"},
+      {"buffers", g.buffers.size(), limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"},
+      {"materials", g.materials.size(), limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"},
+      {"textures", g.textures.size(), limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"},
+      {"images", g.images.size(), limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"},
+      {"scenes", g.scenes.size(), limits::kMaxGltfArrayEntries, "limits::kMaxGltfArrayEntries"},
+  };
+  for (const Count& c : counts)
+    if (c.n > c.limit)
+      return load_error(source, std::to_string(c.n) + " " + c.what + ", more than the limit of " + std::to_string(c.limit) +
+                                    " (" + c.limit_name + ")");
+  return Status::ok();
+}
+
+// The rest pose as retargeting and rendering will compute it, refused when any of it is not
+// finite: every node's local matrix and world matrix (in double, as avatar/world.hpp does, and in
+// float, as the renderer does), and every skinning matrix (joint world x inverse bind). Nodes the
+// retargeter and renderer turn (humanoid bones) and their ancestors are also refused when singular
+// where later code divides by or solves with them: a zero or vanishing local scale (the renderer
+// divides by its column norms, in single precision, where squares below ~1e-38 vanish), a zero accumulated x scale (the retargeter divides the hips' translation by it),
+// a rank-deficient world rotation-scale part (the renderer solves against it; rank-revealing QR,
+// no inverse).
+Status check_rest_pose(const Model& m, const std::array<int, kBoneCount>& humanoid, const std::string& source) {
+  const int n = static_cast<int>(m.nodes.size());
+  const std::vector<int> order = parent_first_order(m);
+  if (static_cast<int>(order.size()) != n) return load_error(source, "the node hierarchy has a cycle");
+  auto fits_float = [](const Eigen::Matrix4d& a) { return a.allFinite() && a.cwiseAbs().maxCoeff() <= double(FLT_MAX); };
+  // Mapped bones and their ancestors, each marked once.
+  std::vector<char> turned(n, 0);
+  for (int b = 0; b < kBoneCount; ++b)
+    for (int p = humanoid[b]; p >= 0 && p < n && !turned[p]; p = m.nodes[p].parent) turned[p] = 1;
+  Matrix4dVector world(n);
+  std::vector<Eigen::Matrix4f> world_f(n);
+  std::vector<double> x_scale(n, 1.0);
+  for (int i : order) {
+    const Node& node = m.nodes[i];
+    const int p = node.parent;
+    const Eigen::Matrix4d local = local_matrix(node);
+    if (!fits_float(local))
+      return load_error(source, node_label(m, i) + ": rest local matrix is not finite in single precision");
+    world[i] = p >= 0 ? Eigen::Matrix4d(world[p] * local) : local;
+    if (!fits_float(world[i]))
+      return load_error(source, node_label(m, i) + ": rest world matrix is not finite (in double or single precision)");
+    const Eigen::Matrix4f local_f = local.cast<float>();
+    world_f[i] = p >= 0 ? Eigen::Matrix4f(world_f[p] * local_f) : local_f;
+    if (!world_f[i].allFinite())
+      return load_error(source, node_label(m, i) + ": rest world matrix is not finite in single precision");
+    x_scale[i] = (p >= 0 ? x_scale[p] : 1.0) * node.scale.x();
+    if (!turned[i]) continue;
+    for (int c = 0; c < 3; ++c) {
+      const float norm = local_f.col(c).head<3>().norm();
+      if (!(norm >= FLT_MIN) || !std::isfinite(1.0f / norm))
+        return load_error(source, node_label(m, i) + ": a humanoid bone or its ancestor has a zero (or vanishing) scale");
+    }
+    if (!(std::abs(x_scale[i]) >= DBL_MIN) || !std::isfinite(1.0 / x_scale[i]))
+      return load_error(source, node_label(m, i) + ": a humanoid bone or its ancestor has a zero accumulated scale");
+    const Eigen::ColPivHouseholderQR<Eigen::Matrix3f> qr(world_f[i].topLeftCorner<3, 3>());
+    if (qr.rank() < 3)
+      return load_error(source, node_label(m, i) + ": a humanoid bone or its ancestor has a singular rest world matrix");
+  }
+  for (size_t s = 0; s < m.skins.size(); ++s) {
+    const Skin& skin = m.skins[s];
+    for (size_t j = 0; j < skin.joints.size(); ++j) {
+      const int node = skin.joints[j];
+      const Eigen::Matrix4f a = world[node].cast<float>() * skin.inverse_bind[j];
+      const Eigen::Matrix4f b = world_f[node] * skin.inverse_bind[j];
+      if (!a.allFinite() || !b.allFinite())
+        return load_error(source, "skin " + std::to_string(s) + " joint " + std::to_string(j) + " (" + node_label(m, node) +
+                                      "): rest skinning matrix is not finite");
+    }
+  }
   return Status::ok();
 }
 
 Status convert(const tinygltf::Model& g, const std::string& source, const ImportOptions& options, Model* out) {
   Model m;
   m.source = source;
+  COMOCAP_RETURN_IF_ERROR(check_counts(g, source));
   COMOCAP_RETURN_IF_ERROR(import_nodes(g, source, &m));
   const std::vector<char> in_scene = scene_membership(g, m);
   COMOCAP_RETURN_IF_ERROR(import_skins(g, source, in_scene, &m));
@@ -548,7 +798,8 @@ Status convert(const tinygltf::Model& g, const std::string& source, const Import
   std::string bone_map = options.bone_map_json;
   std::string bone_map_source = source + " bone map";
   if (!options.bone_map_path.empty()) {
-    COMOCAP_RETURN_IF_ERROR(read_text_file(options.bone_map_path, &bone_map));
+    COMOCAP_RETURN_IF_ERROR(read_text_file(options.bone_map_path, limits::kMaxBoneMapBytes, "limits::kMaxBoneMapBytes",
+                                           COMOCAP_ERROR_PARSE, &bone_map));
     bone_map_source = options.bone_map_path;
   }
   const bool has_bone_map = !bone_map.empty();
@@ -556,6 +807,7 @@ Status convert(const tinygltf::Model& g, const std::string& source, const Import
   if (m.skins.empty() && m.vrm_version == 0 && !has_bone_map)
     return Status(COMOCAP_ERROR_AVATAR_NO_SKIN, source + ": has no skin and no VRM humanoid map (nothing to pose)");
   COMOCAP_RETURN_IF_ERROR(check_required(m, has_bone_map ? bone_map_source : source));
+  COMOCAP_RETURN_IF_ERROR(check_rest_pose(m, m.humanoid, source));
   *out = std::move(m);
   return Status::ok();
 }
@@ -587,38 +839,99 @@ bool human_bone_required(HumanBone bone) {
   }
 }
 
+Status check_json_nesting(const char* text, size_t size, size_t offset, const std::string& name, comocap_result code) {
+  return scan_json(text, size, offset, name, code, false);
+}
+
+Status check_gltf_bytes(const uint8_t* data, size_t size, const std::string& name) {
+  if (data == nullptr || size == 0) return load_error(name, "empty input");
+  if (size > limits::kMaxAvatarFileBytes)
+    return load_error(name, std::to_string(size) + " bytes, more than the limit of " +
+                                std::to_string(limits::kMaxAvatarFileBytes) + " (limits::kMaxAvatarFileBytes)");
+  const bool binary = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
+  if (!binary) return scan_json(reinterpret_cast<const char*>(data), size, 0, name, COMOCAP_ERROR_AVATAR_LOAD, true);
+  // GLB: a 12-byte header (magic, version, length), then chunks of (length, type, data); the
+  // first is the JSON. Every length is checked against the bytes there are before it is used.
+  if (size < 20) return load_error(name, "binary glTF truncated: " + std::to_string(size) + " bytes, the header needs 20");
+  const uint32_t version = le32(data + 4), length = le32(data + 8), json_length = le32(data + 12), json_type = le32(data + 16);
+  if (length > size)
+    return load_error(name, "binary glTF truncated at offset " + std::to_string(size) + ": the header says " +
+                                std::to_string(length) + " bytes");
+  if (version != 2) return load_error(name, "binary glTF: byte offset 4: version " + std::to_string(version) + ", not 2");
+  if (length < 20)
+    return load_error(name, "binary glTF: byte offset 8: the header says " + std::to_string(length) +
+                                " bytes, less than the 20 of the header and the first chunk header");
+  if (20 + static_cast<uint64_t>(json_length) > length)
+    return load_error(name, "binary glTF: the JSON chunk at offset 20 (" + std::to_string(json_length) +
+                                " bytes) runs past the end at offset " + std::to_string(length));
+  if (json_type != 0x4E4F534Au)
+    return load_error(name, "binary glTF: byte offset 16: the first chunk has type " + hex32(json_type) + ", not JSON");
+  uint64_t at = 20 + static_cast<uint64_t>(json_length);
+  for (int chunk = 1; at < length; ++chunk) {
+    if (length - at < 8)
+      return load_error(name, "binary glTF: chunk " + std::to_string(chunk) + " at byte offset " + std::to_string(at) +
+                                  ": its 8-byte header runs past the end at offset " + std::to_string(length));
+    const uint32_t chunk_length = le32(data + at);
+    if (chunk_length > length - at - 8)
+      return load_error(name, "binary glTF: chunk " + std::to_string(chunk) + " at byte offset " + std::to_string(at) + " (" +
+                                  std::to_string(chunk_length) + " bytes) runs past the end at offset " + std::to_string(length));
+    at += 8 + static_cast<uint64_t>(chunk_length);
+  }
+  return scan_json(reinterpret_cast<const char*>(data + 20), json_length, 20, name, COMOCAP_ERROR_AVATAR_LOAD, true);
+}
+
 namespace {
+
+// External buffers and images of a .gltf read from disk: regular files within the size limit.
+bool read_external_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+  std::error_code ec;
+  const bool regular = std::filesystem::is_regular_file(path, ec);
+  const uintmax_t bytes = regular ? std::filesystem::file_size(path, ec) : 0;
+  if (!regular || ec) {
+    if (err) *err += "external file '" + path + "' is not a readable regular file\n";
+    return false;
+  }
+  if (bytes > limits::kMaxAvatarFileBytes) {
+    if (err)
+      *err += "external file '" + path + "' is " + std::to_string(bytes) + " bytes, more than the limit of " +
+              std::to_string(limits::kMaxAvatarFileBytes) + " (limits::kMaxAvatarFileBytes)\n";
+    return false;
+  }
+  std::ifstream f(path, std::ios::binary);
+  out->resize(static_cast<size_t>(bytes));
+  if (!f || !f.read(reinterpret_cast<char*>(out->data()), static_cast<std::streamsize>(bytes))) {
+    if (err) *err += "external file '" + path + "' could not be read\n";
+    return false;
+  }
+  return true;
+}
 
 // base_dir empty: external buffers and images are refused (memory input, the fuzzer).
 Status parse(const uint8_t* data, size_t size, const std::string& name, const std::string& base_dir,
              const ImportOptions& options, Model* out) {
-  if (data == nullptr || size == 0) return load_error(name, "empty input");
-  if (size > 0xFFFFFFFFu) return load_error(name, "larger than 4 GiB");
+  COMOCAP_RETURN_IF_ERROR(check_gltf_bytes(data, size, name));
   tinygltf::TinyGLTF loader;
   tinygltf::FsCallbacks fs{};
-  fs.FileExists = [](const std::string&, void*) { return false; };
   fs.ExpandFilePath = [](const std::string& p, void*) { return p; };
-  fs.ReadWholeFile = [](std::vector<unsigned char>*, std::string* err, const std::string& p, void*) {
-    if (err) *err += "external file '" + p + "' is not read (buffers and images must be embedded)\n";
-    return false;
-  };
   fs.WriteWholeFile = [](std::string*, const std::string&, const std::vector<unsigned char>&, void*) { return false; };
   fs.user_data = nullptr;
-  if (base_dir.empty()) loader.SetFsCallbacks(fs);
+  if (base_dir.empty()) {
+    fs.FileExists = [](const std::string&, void*) { return false; };
+    fs.ReadWholeFile = [](std::vector<unsigned char>*, std::string* err, const std::string& p, void*) {
+      if (err) *err += "external file '" + p + "' is not read (buffers and images must be embedded)\n";
+      return false;
+    };
+  } else {
+    fs.FileExists = [](const std::string& p, void*) {
+      std::error_code ec;
+      return std::filesystem::is_regular_file(p, ec);
+    };
+    fs.ReadWholeFile = read_external_file;
+  }
+  loader.SetFsCallbacks(fs);
   tinygltf::Model g;
   std::string err, warn;
   const bool binary = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
-  if (binary) {
-    // The GLB header and first chunk, so that a cut file says where it was cut.
-    auto u32 = [&](size_t at) { uint32_t v; std::memcpy(&v, data + at, 4); return v; };
-    if (size < 20) return load_error(name, "binary glTF truncated: " + std::to_string(size) + " bytes, the header needs 20");
-    if (u32(8) > size)
-      return load_error(name, "binary glTF truncated at offset " + std::to_string(size) + ": the header says " +
-                                  std::to_string(u32(8)) + " bytes");
-    if (20 + static_cast<uint64_t>(u32(12)) > size)
-      return load_error(name, "binary glTF: the JSON chunk at offset 20 (" + std::to_string(u32(12)) +
-                                  " bytes) runs past the end at offset " + std::to_string(size));
-  }
   bool ok = false;
   try {
     ok = binary ? loader.LoadBinaryFromMemory(&g, &err, &warn, data, static_cast<unsigned>(size), base_dir)
@@ -643,7 +956,8 @@ Status load_avatar_from_memory(const uint8_t* data, size_t size, const std::stri
 
 Status load_avatar(const std::string& path, const ImportOptions& options, Model* out) {
   std::string bytes;
-  Status st = read_text_file(path, &bytes);
+  static_assert(limits::kMaxAvatarFileBytes < (uint64_t(1) << 32), "tinygltf takes the size as unsigned int");
+  Status st = read_text_file(path, limits::kMaxAvatarFileBytes, "limits::kMaxAvatarFileBytes", COMOCAP_ERROR_AVATAR_LOAD, &bytes);
   if (!st) return st;
   const size_t slash = path.find_last_of('/');
   const std::string base_dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash + 1);
@@ -659,6 +973,8 @@ Status apply_bone_map(const std::string& json_text, const std::string& source, M
   probe.nodes = model->nodes;
   probe.humanoid = humanoid;
   COMOCAP_RETURN_IF_ERROR(check_required(probe, source));
+  probe.skins = model->skins;
+  COMOCAP_RETURN_IF_ERROR(check_rest_pose(probe, humanoid, model->source));
   model->humanoid = humanoid;
   return Status::ok();
 }

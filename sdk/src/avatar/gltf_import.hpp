@@ -35,6 +35,20 @@ Status load_avatar(const std::string& path, const ImportOptions& options, Model*
 Status load_avatar_from_memory(const uint8_t* data, size_t size, const std::string& name,
                                const ImportOptions& options, Model* out);
 
+// The checks made on the raw bytes before tinygltf (whose JSON parser recurses) sees them: the
+// size (limits::kMaxAvatarFileBytes), for binary glTF the header and the chunk table against the
+// byte count, then an iterative scan of the JSON (the .gltf text or the GLB's JSON chunk) for its
+// size (kMaxGltfJsonBytes), its nesting (kMaxJsonDepth; brackets inside strings do not count) and
+// the entries of its top-level arrays (kMaxGltfNodes, kMaxGltfMeshes, kMaxGltfSkins,
+// kMaxGltfAccessors, kMaxGltfArrayEntries). COMOCAP_ERROR_AVATAR_LOAD naming `name`, the byte
+// offset and the limit. load_avatar* call it first; anything else that hands glTF bytes to a JSON
+// parser must call it too.
+Status check_gltf_bytes(const uint8_t* data, size_t size, const std::string& name);
+
+// The nesting scan alone, for other JSON parsed by a recursive parser (bone maps): `offset` is
+// added to the byte offsets in messages, `code` is the result code of a refusal.
+Status check_json_nesting(const char* text, size_t size, size_t offset, const std::string& name, comocap_result code);
+
 // Applies a JSON bone map to an already loaded model (overriding its map), then checks the
 // required bones. On error the model is unchanged.
 Status apply_bone_map(const std::string& json_text, const std::string& source, Model* model);

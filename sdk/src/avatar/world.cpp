@@ -11,18 +11,36 @@ Eigen::Matrix4d local_matrix(const Eigen::Vector3d& t, const Eigen::Quaterniond&
 
 std::vector<int> parent_first_order(const Model& model) {
   const int n = static_cast<int>(model.nodes.size());
-  std::vector<int> order;
-  order.reserve(n);
-  // Depth of each node (acyclic by construction), then a stable sort by depth.
-  std::vector<int> depth(n, 0);
+  // Depth of each node, each found once: walk up to a node of known depth (or a root), then set
+  // the walk's depths on the way back. Nodes on or under a cycle (or with a parent out of range)
+  // get none and are left out, as nothing valid can precede them. O(n).
+  constexpr int kUnknown = -1, kOnWalk = -2, kNone = -3;
+  std::vector<int> depth(n, kUnknown);
+  std::vector<int> walk;
+  int max_depth = -1;
   for (int i = 0; i < n; ++i) {
-    int d = 0;
-    for (int p = model.nodes[i].parent; p >= 0 && d <= n; p = model.nodes[p].parent) ++d;
-    depth[i] = d;
+    walk.clear();
+    int p = i;
+    while (p >= 0 && p < n && depth[p] == kUnknown) {
+      depth[p] = kOnWalk;
+      walk.push_back(p);
+      p = model.nodes[p].parent;
+    }
+    int d = p == -1 ? -1 : (p >= 0 && p < n && depth[p] >= 0 ? depth[p] : kNone);
+    for (auto it = walk.rbegin(); it != walk.rend(); ++it) {
+      if (d != kNone) ++d;
+      depth[*it] = d;
+    }
+    if (d > max_depth) max_depth = d;
   }
-  for (int d = 0; static_cast<int>(order.size()) < n && d <= n; ++d)
-    for (int i = 0; i < n; ++i)
-      if (depth[i] == d) order.push_back(i);
+  // Stable counting sort by depth: the order a sort by (depth, index) gives.
+  std::vector<int> start(static_cast<size_t>(max_depth) + 2, 0);
+  for (int i = 0; i < n; ++i)
+    if (depth[i] >= 0) ++start[depth[i] + 1];
+  for (size_t d = 1; d < start.size(); ++d) start[d] += start[d - 1];
+  std::vector<int> order(static_cast<size_t>(start.back()));
+  for (int i = 0; i < n; ++i)
+    if (depth[i] >= 0) order[start[depth[i]]++] = i;
   return order;
 }
 

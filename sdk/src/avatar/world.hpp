@@ -17,7 +17,8 @@ Eigen::Matrix4d local_matrix(const Eigen::Vector3d& t, const Eigen::Quaterniond&
                              const Eigen::Vector3d& s);
 inline Eigen::Matrix4d local_matrix(const Node& n) { return local_matrix(n.translation, n.rotation, n.scale); }
 
-// Node indices with every parent before its children (the importer guarantees no cycles).
+// Node indices with every parent before its children: by depth, then index; O(n), no recursion.
+// Nodes on or below a cycle are left out (the importer refuses cycles).
 std::vector<int> parent_first_order(const Model& model);
 
 // World matrices of the rest pose, one per node. `order` from parent_first_order.

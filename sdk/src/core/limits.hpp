@@ -17,9 +17,17 @@ inline constexpr size_t kMaxRigFileBytes = size_t(64) << 20;
 
 
 // ---- avatars (glTF 2.0 / VRM) -----------------------------------------------------------------
-inline constexpr size_t kMaxAvatarFileBytes = size_t(512) << 20;
-inline constexpr int kMaxJsonDepth = 64;                   // nesting of arrays and objects
+inline constexpr size_t kMaxAvatarFileBytes = size_t(512) << 20;  // .glb/.vrm/.gltf, and each external buffer/image
+inline constexpr size_t kMaxGltfJsonBytes = size_t(64) << 20;     // the JSON (.gltf, or the JSON chunk of a .glb)
+inline constexpr int kMaxJsonDepth = 64;                   // nesting of arrays and objects (glTF JSON, bone maps)
 inline constexpr int kMaxGltfNodes = 65536;
+inline constexpr int kMaxGltfMeshes = 16384;
+inline constexpr int kMaxGltfSkins = 1024;
+inline constexpr int kMaxGltfJointsPerSkin = 4096;
+inline constexpr int kMaxGltfAccessors = 262144;
+inline constexpr int kMaxGltfArrayEntries = 65536;         // any other top-level array (materials, images, ...)
+inline constexpr size_t kMaxAccessorElements = size_t(1) << 24;  // elements of one accessor
+inline constexpr size_t kMaxBoneMapBytes = size_t(1) << 20;     // a JSON bone map
 
 
 // ---- motion files (BVH) and trajectories (CSV) -------------------------------------------------
