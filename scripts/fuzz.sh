@@ -16,8 +16,11 @@ cmake --build build-fuzz -j "$(nproc)" --target $targets
 for t in $targets; do
   name=${t#fuzz_}
   mkdir -p "build-fuzz/corpus/$name" "build-fuzz/crashes/$name" "tests/fuzz/corpus/$name"
+  # The structure-aware glTF mutator grows parent chains and nesting past the limits: room for it.
+  max_len=()
+  [ "$name" = gltf_structure ] && max_len=(-max_len=4194304)
   echo "fuzz: $t for ${SECONDS_PER_TARGET}s"
-  "build-fuzz/bin/$t" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 \
+  "build-fuzz/bin/$t" "${max_len[@]}" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 \
     -artifact_prefix="build-fuzz/crashes/$name/" -print_final_stats=1 \
     "build-fuzz/corpus/$name" "tests/fuzz/corpus/$name" 2>&1 | tail -n 12
 done

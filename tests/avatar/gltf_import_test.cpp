@@ -553,21 +553,24 @@ TEST(GltfImportHostile, ZeroScaleChainsRefusedNamingTheNode) {
   EXPECT_TRUE(st) << st.message();
 }
 
-// Inputs the fuzzer kept (tests/fuzz/corpus/avatar/): each must load or fail cleanly.
+// Inputs the fuzzers kept (tests/fuzz/corpus/avatar/ and .../gltf_structure/): each must load or
+// fail cleanly.
 TEST(GltfImportBadInput, FuzzCorpusReplays) {
-  const std::filesystem::path corpus = std::filesystem::path(COMOCAP_SOURCE_DIR) / "tests/fuzz/corpus/avatar";
-  ASSERT_TRUE(std::filesystem::is_directory(corpus));
   int replayed = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(corpus)) {
-    std::ifstream f(entry.path(), std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    Model m;
-    Status st = load_avatar_from_memory(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(),
-                                        entry.path().filename().string(), ImportOptions(), &m);
-    if (!st) {
-      EXPECT_FALSE(st.message().empty()) << entry.path();
+  for (const char* name : {"avatar", "gltf_structure"}) {
+    const std::filesystem::path corpus = std::filesystem::path(COMOCAP_SOURCE_DIR) / "tests/fuzz/corpus" / name;
+    ASSERT_TRUE(std::filesystem::is_directory(corpus)) << corpus;
+    for (const auto& entry : std::filesystem::directory_iterator(corpus)) {
+      std::ifstream f(entry.path(), std::ios::binary);
+      const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      Model m;
+      Status st = load_avatar_from_memory(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(),
+                                          entry.path().filename().string(), ImportOptions(), &m);
+      if (!st) {
+        EXPECT_FALSE(st.message().empty()) << entry.path();
+      }
+      ++replayed;
     }
-    ++replayed;
   }
   EXPECT_GT(replayed, 0);
 }
