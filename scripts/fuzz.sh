@@ -16,9 +16,10 @@ cmake --build build-fuzz -j "$(nproc)" --target $targets
 for t in $targets; do
   name=${t#fuzz_}
   mkdir -p "build-fuzz/corpus/$name" "build-fuzz/crashes/$name" "tests/fuzz/corpus/$name"
-  # The structure-aware glTF mutator grows parent chains and nesting past the limits: room for it.
+  # The structure-aware glTF mutator grows parent chains (to ~25,000 nodes) and nesting (to 100,000
+  # levels): room for it. 4 MiB reaches kMaxGltfNodes too, at a third of the executions a second.
   max_len=()
-  [ "$name" = gltf_structure ] && max_len=(-max_len=4194304)
+  [ "$name" = gltf_structure ] && max_len=(-max_len=1048576)
   echo "fuzz: $t for ${SECONDS_PER_TARGET}s"
   "build-fuzz/bin/$t" "${max_len[@]}" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 \
     -artifact_prefix="build-fuzz/crashes/$name/" -print_final_stats=1 \

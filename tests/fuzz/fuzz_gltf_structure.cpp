@@ -4,7 +4,8 @@
 // scene, root-first or root-last, or links nodes into cycles), and scales (extreme or zero
 // matrices, scales and translations on one node, on a node and its ancestors, or on all nodes;
 // extreme numbers anywhere). The checks are fuzz_avatar's (avatar_checks.hpp). Run with a large
-// -max_len (scripts/fuzz.sh passes one) so chains and nesting can grow past the limits.
+// -max_len (scripts/fuzz.sh passes 1 MiB: chains of ~25,000 nodes, nesting of 100,000 levels; 4 MiB
+// lets chains pass kMaxGltfNodes, at a third of the speed).
 #include <algorithm>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -201,9 +202,11 @@ bool mutate_tree(Rng& rng, json* g, size_t budget) {
       return true;
     }
     case 1:
-    case 2: {  // chain, as long as the size budget allows (about 40 bytes a node)
-      static const size_t kLengths[] = {2, 100, 1000, 20000, 65536, 70000};
-      const size_t n = std::min(kLengths[pick(rng, sizeof kLengths / sizeof kLengths[0])], budget / 40);
+    case 2: {  // chain, as long as the size budget allows (about 40 bytes a node); long ones
+               // (past kMaxGltfNodes) one time in five, as each costs a second to run
+      static const size_t kShort[] = {2, 10, 100, 1000}, kLong[] = {20000, 65536, 70000};
+      const size_t wanted = pick(rng, 5) ? kShort[pick(rng, 4)] : kLong[pick(rng, 3)];
+      const size_t n = std::min(wanted, budget / 40);
       if (n == 0) return false;
       if (!g->is_object()) return false;
       chain(rng, g, n);
@@ -242,9 +245,13 @@ extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max
   const size_t overhead = size - s.json.size() + 8;
   const size_t budget = max_size > size + overhead ? max_size - size - overhead : 0;
   bool changed = false;
-  // Parse only what the importer's own scan lets through (no deep recursion in the mutator).
+  // Parse only what the importer's own scan lets through (no deep recursion in the mutator), and
+  // only small inputs: the long chains this makes are mutated further at the byte level.
+  constexpr size_t kMaxParsed = size_t(256) << 10;
   const bool parseable =
+      s.json.size() <= kMaxParsed &&
       comocap::avatar::check_json_nesting(s.json.data(), s.json.size(), 0, "mutator", COMOCAP_ERROR_PARSE).is_ok();
+  if (!parseable && s.json.size() > kMaxParsed && pick(rng, 2)) return LLVMFuzzerMutate(data, size, max_size);
   json g = parseable ? json::parse(s.json, nullptr, false) : json();
   if (parseable && !g.is_discarded() && pick(rng, 4) != 0) {
     changed = mutate_tree(rng, &g, budget);
