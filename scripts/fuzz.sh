@@ -24,10 +24,14 @@ for t in $targets; do
   seeds="tests/fuzz/corpus/$name"
   mkdir -p "$corpus" "$crashes"
   [ -d "$seeds" ] || seeds=""
+  # The structure-aware glTF mutator grows parent chains (to ~25,000 nodes) and nesting (to 100,000
+  # levels): room for it. 4 MiB reaches kMaxGltfNodes too, at a third of the executions a second.
+  max_len=()
+  [ "$name" = gltf_structure ] && max_len=(-max_len=1048576)
   echo "fuzz: $t for ${SECONDS_PER_TARGET}s"
   log="$BUILD/fuzz-$name.log"
   rc=0
-  "$BUILD/bin/$t" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 \
+  "$BUILD/bin/$t" "${max_len[@]}" -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 \
     -artifact_prefix="$crashes/" -print_final_stats=1 "$corpus" $seeds > "$log" 2>&1 || rc=$?
   tail -n 12 "$log"
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
