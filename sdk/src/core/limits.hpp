@@ -14,6 +14,21 @@ inline constexpr uint32_t kMaxUsers = 4096;                // users in one rig
 inline constexpr uint32_t kMaxTransceiversPerUser = 256;   // body transceivers of one user
 inline constexpr uint32_t kMaxTransceivers = 65536;        // every transceiver of a rig
 inline constexpr size_t kMaxRigFileBytes = size_t(64) << 20;
+// The tracker refuses at creation what it could not hold (COMOCAP_ERROR_OUT_OF_MEMORY):
+// the dense covariance of joint and of the aggregate structure, 6N x 6N doubles for N body
+// transceivers (1024: 302 MB, and each scalar update touches all of it);
+inline constexpr uint32_t kMaxDenseBodyTransceivers = 1024;
+// everything a tracker allocates, estimated from the rig and the config before allocating
+// (1,000 users x 13 transceivers in the decoupled structure take about 130 MB).
+inline constexpr size_t kMaxTrackerBytes = size_t(2) << 30;
+// Decoupled comocap: reference-term workspaces per worker thread, one per reference user a
+// user's ranges of one step reach (13 transceivers: 36 KB each). Past this many distinct
+// references in a step, that user's references are taken in batches of this many (same result,
+// its inter-user ranges linearised once more per batch).
+inline constexpr uint32_t kReferenceWorkspaces = 16;
+// Initialisation: per uninitialised body transceiver, the latest range to at most this many
+// known transceivers (the lowest rig indices heard within the window; multilateration uses 64).
+inline constexpr uint32_t kInitialisationRanges = 64;
 
 
 // ---- avatars (glTF 2.0 / VRM) -----------------------------------------------------------------

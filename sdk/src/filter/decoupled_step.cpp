@@ -86,7 +86,7 @@ bool Tracker::linearise_side(const QueuedRange& q, int side, double t_step,
   return true;
 }
 
-void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
+void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Workspace& ws) {
   Eigen::Matrix<double, 12, 1> h;
   int self = -1, same = -1;
   double y = 0.0, r = 0.0, hph = 0.0;
@@ -123,14 +123,11 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step) {
   if (other.body >= 0 && same < 0) {
     // Inter-user: the reference's position error e_b enters as -u^T e_b; keep its terms to
     // marginalise over the reference user's whole position covariance at the end of the step.
+    // With no free slot the terms are gathered again later (marginalise_references).
     const int ref_user = body_[static_cast<size_t>(other.body)].user;
-    ReferenceTerms& rt = b.refs[static_cast<size_t>(ref_user)];
-    const Eigen::Index le = 3 * (other.body - user_first_[static_cast<size_t>(ref_user)]);
-    const Vec3 u = h.head<3>();
-    rt.cross.block<6, 3>(la, le).noalias() -= (w * h.head<6>()) * u.transpose();
-    rt.ee.block<3, 3>(le, le).noalias() += (w * u) * u.transpose();
-    rt.ge.segment<3>(le) -= (w * y) * u;
-    rt.touched = true;
+    if (ReferenceSlot* slot = reference_slot(ws, ref_user, b.size)) {
+      add_reference_terms(*slot, la, 3 * (other.body - user_first_[static_cast<size_t>(ref_user)]), h, w, y);
+    }
   }
   if (same >= 0) {
     const Eigen::Index lb = 6 * same - b.offset;
@@ -184,39 +181,157 @@ void Tracker::accumulate_fix(const QueuedFix& q) {
   monitor_.add_fix(q.f.time, body, x_.segment<3>(6 * body), Rinv);
 }
 
-void Tracker::marginalise_references(UserBlock& b) {
-  // For each reference user R heard: Lambda_T -= G G^T, g_T -= G Lm^-1 Le^T g_e, with
+Tracker::ReferenceSlot* Tracker::reference_slot(Workspace& ws, int ref_user, Eigen::Index rows) {
+  if (!ws.batch.empty()) {
+    // A batch past the slots: slot i holds batch[i]; other references wait for their batch.
+    const auto it = std::lower_bound(ws.batch.begin(), ws.batch.end(), ref_user);
+    if (it == ws.batch.end() || *it != ref_user) return nullptr;
+    return &ws.slots[static_cast<size_t>(it - ws.batch.begin())];
+  }
+  for (int i : ws.bound) {
+    if (ws.slots[static_cast<size_t>(i)].user == ref_user) return &ws.slots[static_cast<size_t>(i)];
+  }
+  if (ws.bound.size() == ws.slots.size()) {
+    ws.overflow = true;
+    return nullptr;
+  }
+  const int i = static_cast<int>(ws.bound.size());
+  ReferenceSlot& slot = ws.slots[static_cast<size_t>(i)];
+  slot.user = ref_user;
+  slot.rows = rows;
+  slot.m = 3 * user_count_[static_cast<size_t>(ref_user)];
+  ws.bound.push_back(i);  // capacity reserved at creation
+  return &slot;
+}
+
+void Tracker::add_reference_terms(ReferenceSlot& slot, Eigen::Index la, Eigen::Index le,
+                                  const Eigen::Matrix<double, 12, 1>& h, double w, double y) {
+  const Vec3 u = h.head<3>();
+  slot.cross().block<6, 3>(la, le).noalias() -= (w * h.head<6>()) * u.transpose();
+  slot.ee().block<3, 3>(le, le).noalias() += (w * u) * u.transpose();
+  slot.ge().segment<3>(le) -= (w * y) * u;
+}
+
+void Tracker::release_slot(ReferenceSlot& slot) {
+  slot.cross().setZero();
+  slot.ee().setZero();
+  slot.ge().setZero();
+  slot.user = -1;
+}
+
+void Tracker::marginalise_references(size_t user, double t, Workspace& ws, const RangeSide* inter_sides,
+                                     const Candidate* inter_candidates, size_t inter_count) {
+  UserBlock& b = blocks_[user];
+  auto by_user = [&ws](int l, int r) { return ws.slots[static_cast<size_t>(l)].user < ws.slots[static_cast<size_t>(r)].user; };
+  if (!ws.overflow) {
+    // Every reference found a slot: marginalise them in ascending user order.
+    std::sort(ws.bound.begin(), ws.bound.end(), by_user);
+    for (int i : ws.bound) marginalise_reference(b, ws, ws.slots[static_cast<size_t>(i)]);
+    ws.bound.clear();
+    return;
+  }
+  // More references than slots: the terms gathered are dropped, and the references are taken in
+  // batches of the lowest user indices not yet done, each batch gathering its terms from the
+  // user's used inter-user sides again, in the same order, so that every sum is the same.
+  ws.overflow = false;
+  for (int i : ws.bound) release_slot(ws.slots[static_cast<size_t>(i)]);
+  ws.bound.clear();
+  auto side_at = [&](size_t k, uint32_t* index, int* side) {
+    if (inter_sides) {
+      *index = inter_sides[k].index;
+      *side = inter_sides[k].side;
+      return inter_sides[k].kind == 2;
+    }
+    *index = inter_candidates[k].index;
+    *side = inter_candidates[k].side;
+    return true;
+  };
+  int done_up_to = -1;
+  while (true) {
+    // The batch: the lowest reference users above done_up_to.
+    ws.batch.clear();
+    for (size_t k = 0; k < inter_count; ++k) {
+      uint32_t index = 0;
+      int side = 0;
+      if (!side_at(k, &index, &side) || !(side_done_[2 * index + static_cast<size_t>(side)] & kUsed)) continue;
+      const QueuedRange& q = ranges_[index];
+      const int far = node_[static_cast<size_t>(side == 0 ? q.b : q.a)].body;
+      const int ref = body_[static_cast<size_t>(far)].user;
+      if (ref <= done_up_to) continue;
+      const size_t at = static_cast<size_t>(std::lower_bound(ws.batch.begin(), ws.batch.end(), ref) - ws.batch.begin());
+      if (at < ws.batch.size() && ws.batch[at] == ref) continue;
+      if (ws.batch.size() == ws.slots.size()) {
+        if (at == ws.batch.size()) continue;
+        ws.batch.pop_back();
+      }
+      ws.batch.insert(ws.batch.begin() + static_cast<std::ptrdiff_t>(at), ref);  // capacity reserved at creation
+    }
+    if (ws.batch.empty()) break;
+    for (size_t i = 0; i < ws.batch.size(); ++i) {
+      ReferenceSlot& slot = ws.slots[i];
+      slot.user = ws.batch[i];
+      slot.rows = b.size;
+      slot.m = 3 * user_count_[static_cast<size_t>(ws.batch[i])];
+    }
+    for (size_t k = 0; k < inter_count; ++k) {
+      uint32_t index = 0;
+      int side = 0;
+      if (!side_at(k, &index, &side) || !(side_done_[2 * index + static_cast<size_t>(side)] & kUsed)) continue;
+      const QueuedRange& q = ranges_[index];
+      const int far = node_[static_cast<size_t>(side == 0 ? q.b : q.a)].body;
+      const int ref = body_[static_cast<size_t>(far)].user;
+      ReferenceSlot* slot = reference_slot(ws, ref, b.size);
+      if (!slot) continue;
+      Eigen::Matrix<double, 12, 1> h;
+      int self = -1, same = -1;
+      double y = 0.0, r = 0.0, hph = 0.0;
+      linearise_side(q, side, t, &h, &self, &same, &y, &r, &hph);  // as when it was accumulated
+      add_reference_terms(*slot, 6 * self - b.offset, 3 * (far - user_first_[static_cast<size_t>(ref)]), h,
+                          kInterWeight / r, y);
+    }
+    for (size_t i = 0; i < ws.batch.size(); ++i) marginalise_reference(b, ws, ws.slots[i]);
+    done_up_to = ws.batch.back();
+  }
+  ws.batch.clear();
+}
+
+void Tracker::marginalise_reference(UserBlock& b, Workspace& ws, ReferenceSlot& slot) {
+  // For the reference user R: Lambda_T -= G G^T, g_T -= G Lm^-1 Le^T g_e, with
   // Le Le^T = P_R (positions), Lm Lm^T = I + Le^T Lambda_ee Le, G = Lambda_Te Le Lm^-T. This is
   // the Schur complement of the consider states e_R with their prior P_R: the information the
   // ranges give about this user once the reference's uncertainty (and its correlation across
   // every range to that user) is accounted for.
-  for (size_t v = 0; v < b.refs.size(); ++v) {
-    ReferenceTerms& rt = b.refs[v];
-    if (!rt.touched) continue;
-    rt.touched = false;
+  {
+    const size_t v = static_cast<size_t>(slot.user);
     const UserBlock& ref = blocks_[v];
-    rt.coords.clear();
+    ws.coords.clear();
     for (int i = 0; i < user_count_[v]; ++i) {
       if (!initialised_[static_cast<size_t>(user_first_[v] + i)]) continue;
-      for (int k = 0; k < 3; ++k) rt.coords.push_back(3 * i + k);
+      for (int k = 0; k < 3; ++k) ws.coords.push_back(3 * i + k);
     }
-    const Eigen::Index m = static_cast<Eigen::Index>(rt.coords.size());
+    const Eigen::Index m = static_cast<Eigen::Index>(ws.coords.size());
+    const Eigen::Index mv = slot.m;  // the workspaces are viewed as the reference's m x m
     bool ok = m > 0;
     if (ok) {
-      auto Le = rt.Le.topLeftCorner(m, m);
-      auto Me = rt.Me.topLeftCorner(m, m);
-      auto Xe = rt.Xe.topLeftCorner(m, m);
-      auto G = rt.G.leftCols(m);
-      auto ge = rt.tmp.head(m);
+      Eigen::Map<Eigen::MatrixXd> Le_all(ws.Le.data(), mv, mv), Me_all(ws.Me.data(), mv, mv),
+          Xe_all(ws.Xe.data(), mv, mv), G_all(ws.G.data(), b.size, mv);
+      auto Le = Le_all.topLeftCorner(m, m);
+      auto Me = Me_all.topLeftCorner(m, m);
+      auto Xe = Xe_all.topLeftCorner(m, m);
+      auto G = G_all.leftCols(m);
+      auto ge = ws.tmp.head(m);
+      const auto cross = slot.cross();
+      const auto ee = slot.ee();
+      const auto ge_all = slot.ge();
       for (Eigen::Index j = 0; j < m; ++j) {
-        const Eigen::Index cj = rt.coords[static_cast<size_t>(j)];
+        const Eigen::Index cj = ws.coords[static_cast<size_t>(j)];
         const Eigen::Index pj = 6 * (cj / 3) + cj % 3;  // position coordinate in R's block
-        ge(j) = rt.ge(cj);
-        G.col(j) = rt.cross.col(cj);
+        ge(j) = ge_all(cj);
+        G.col(j) = cross.col(cj);
         for (Eigen::Index i = 0; i < m; ++i) {
-          const Eigen::Index ci = rt.coords[static_cast<size_t>(i)];
+          const Eigen::Index ci = ws.coords[static_cast<size_t>(i)];
           Le(i, j) = ref.P(6 * (ci / 3) + ci % 3, pj);
-          Me(i, j) = rt.ee(ci, cj);
+          Me(i, j) = ee(ci, cj);
         }
       }
       ok = cholesky_in_place(Le);
@@ -241,7 +356,7 @@ void Tracker::marginalise_references(UserBlock& b) {
           const Eigen::Index kp = b.size / 2;
           for (Eigen::Index r = 0; r < kp; ++r) G.row(r) = G.row(6 * (r / 3) + r % 3);
           auto Gp = G.topRows(kp);
-          auto& GGt = b.info_pp;
+          Eigen::Map<Eigen::MatrixXd> GGt(ws.info_pp.data(), kp, kp);
           GGt.setZero();
           GGt.selfadjointView<Eigen::Lower>().rankUpdate(Gp);
           for (Eigen::Index j = 0; j < kp; ++j) {
@@ -251,17 +366,15 @@ void Tracker::marginalise_references(UserBlock& b) {
       }
     }
     if (!ok) b.update_failed = true;
-    rt.cross.setZero();
-    rt.ee.setZero();
-    rt.ge.setZero();
+    release_slot(slot);
   }
 }
 
-void Tracker::batch_update(UserBlock& b) {
+void Tracker::batch_update(UserBlock& b, Workspace& ws) {
   if (!b.touched) return;
   b.touched = false;
   if (!b.velocity_info) {
-    batch_update_positions(b);
+    batch_update_positions(b, ws);
     return;
   }
   b.velocity_info = false;
@@ -273,9 +386,12 @@ void Tracker::batch_update(UserBlock& b) {
   }
   const Eigen::Index k = static_cast<Eigen::Index>(b.coords.size());
   if (k == 0) return;
-  auto L = b.L.topLeftCorner(k, k);
-  auto M = b.M.topLeftCorner(k, k);
-  auto W = b.W.topLeftCorner(k, k);
+  // The workspaces viewed as this user's size x size matrices.
+  Eigen::Map<Eigen::MatrixXd> L_all(ws.L.data(), b.size, b.size), M_all(ws.M.data(), b.size, b.size),
+      W_all(ws.W.data(), b.size, b.size);
+  auto L = L_all.topLeftCorner(k, k);
+  auto M = M_all.topLeftCorner(k, k);
+  auto W = W_all.topLeftCorner(k, k);
   auto g = b.tmp.head(k);
   // Lambda is kept in its lower triangle (coords ascend, so ci >= cj for i >= j).
   for (Eigen::Index j = 0; j < k; ++j) {
@@ -330,7 +446,7 @@ void Tracker::clear_information(UserBlock& b) {
   b.g.setZero();
 }
 
-void Tracker::batch_update_positions(UserBlock& b) {
+void Tracker::batch_update_positions(UserBlock& b, Workspace& ws) {
   // Every range and fix of the step was at the step time: H, and so Lambda and g, touch the
   // positions only. Order the states [p; v]; with P- = [Ppp Ppv; Pvp Pvv], Lp Lp^T = Ppp,
   // C = Pvp Lp^-T, Lm Lm^T = I + Lp^T Lambda_pp Lp, Wp = Lp Lm^-T and Wv = C Lm^-T, the update
@@ -348,12 +464,14 @@ void Tracker::batch_update_positions(UserBlock& b) {
     clear_information(b);
     return;
   }
-  auto Lp = b.L.block(0, 0, kp, kp);
-  auto C = b.L.block(kp, 0, kp, kp);
-  auto S = b.L.block(kp, kp, kp, kp);
-  auto Mp = b.M.block(0, 0, kp, kp);
-  auto Wp = b.W.block(0, 0, kp, kp);
-  auto Pvp = b.W.block(kp, 0, kp, kp);
+  Eigen::Map<Eigen::MatrixXd> L_all(ws.L.data(), b.size, b.size), M_all(ws.M.data(), b.size, b.size),
+      W_all(ws.W.data(), b.size, b.size);
+  auto Lp = L_all.block(0, 0, kp, kp);
+  auto C = L_all.block(kp, 0, kp, kp);
+  auto S = L_all.block(kp, kp, kp, kp);
+  auto Mp = M_all.block(0, 0, kp, kp);
+  auto Wp = W_all.block(0, 0, kp, kp);
+  auto Pvp = W_all.block(kp, 0, kp, kp);
   auto gp = b.tmp.head(kp);
   for (Eigen::Index j = 0; j < kp; ++j) {
     const Eigen::Index cj = b.coords[static_cast<size_t>(j)];
@@ -397,7 +515,7 @@ void Tracker::batch_update_positions(UserBlock& b) {
       b.P(ci + 3, cj + 3) = b.P(cj + 3, ci + 3) = S(i, j);
     }
   }
-  auto dxp = b.W.col(kp).head(kp), dxv = b.W.col(kp + 1).head(kp);  // free columns of W
+  auto dxp = W_all.col(kp).head(kp), dxv = W_all.col(kp + 1).head(kp);  // free columns of W
   dxp.noalias() = Mp.selfadjointView<Eigen::Lower>() * gp;
   dxv.noalias() = Pvp * gp;
   for (Eigen::Index i = 0; i < kp; ++i) {
@@ -415,8 +533,8 @@ void Tracker::choose_reference_users() {
   // the per-user work of a step, so the cost of a room grows with its users, not their square.
   const size_t users = blocks_.size();
   const size_t k = config_.max_reference_users;
-  std::fill(reference_allowed_.begin(), reference_allowed_.end(), 1);
-  if (k == 0 || users <= k + 1) return;
+  all_references_ = k == 0 || users <= k + 1;
+  if (all_references_) return;
   for (size_t u = 0; u < users; ++u) {
     Vec3 c = Vec3::Zero();
     int n = 0;
@@ -435,10 +553,17 @@ void Tracker::choose_reference_users() {
     }
     std::nth_element(user_distance_.begin(), user_distance_.begin() + static_cast<std::ptrdiff_t>(k - 1),
                      user_distance_.end());
-    for (size_t j = 0; j < user_distance_.size(); ++j) {
-      reference_allowed_[u * users + static_cast<size_t>(user_distance_[j].second)] = j < k ? 1 : 0;
-    }
+    int* allowed = allowed_refs_.data() + u * k;
+    for (size_t j = 0; j < k; ++j) allowed[j] = user_distance_[j].second;
+    std::sort(allowed, allowed + k);
   }
+}
+
+bool Tracker::reference_allowed(size_t user, size_t ref) const {
+  if (all_references_) return true;
+  const size_t k = config_.max_reference_users;
+  const int* allowed = allowed_refs_.data() + user * k;
+  return std::binary_search(allowed, allowed + k, static_cast<int>(ref));
 }
 
 void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end,
@@ -489,7 +614,7 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
         const size_t user = static_cast<size_t>(body_[static_cast<size_t>(self.body)].user);
         if (select && kind == 2) {
           const Node& far = side == 0 ? nb : na;
-          if (!reference_allowed_[user * users + static_cast<size_t>(body_[static_cast<size_t>(far.body)].user)]) {
+          if (!reference_allowed(user, static_cast<size_t>(body_[static_cast<size_t>(far.body)].user))) {
             flag |= kDeselected;
             continue;
           }
@@ -508,20 +633,20 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
   // touch disjoint state in each phase, so worker threads give the same result as one.
   if (pool_) {
     pool_->run(users,
-               [](void* self, size_t u) {
+               [](void* self, size_t u, size_t worker) {
                  auto* tracker = static_cast<Tracker*>(self);
-                 tracker->accumulate_user(u, tracker->step_time_);
+                 tracker->accumulate_user(u, tracker->step_time_, tracker->workspaces_[worker]);
                },
                this);
     pool_->run(users,
-               [](void* self, size_t u) {
+               [](void* self, size_t u, size_t worker) {
                  auto* tracker = static_cast<Tracker*>(self);
-                 tracker->batch_update(tracker->blocks_[u]);
+                 tracker->batch_update(tracker->blocks_[u], tracker->workspaces_[worker]);
                },
                this);
   } else {
-    for (size_t u = 0; u < users; ++u) accumulate_user(u, t);
-    for (UserBlock& b : blocks_) batch_update(b);
+    for (size_t u = 0; u < users; ++u) accumulate_user(u, t, workspaces_[0]);
+    for (UserBlock& b : blocks_) batch_update(b, workspaces_[0]);
   }
 
   for (UserBlock& b : blocks_) diag_.nis_sum += b.nis_sum;
@@ -541,12 +666,11 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
   }
 }
 
-void Tracker::accumulate_user(size_t u, double t) {
-  UserBlock& b = blocks_[u];
+void Tracker::accumulate_user(size_t u, double t, Workspace& ws) {
   const size_t first = side_start_[u], last = side_start_[u + 1];
   if (config_.method != Method::MsComocap) {
-    for (size_t k = first; k < last; ++k) accumulate_side(ranges_[sides_[k].index], sides_[k].side, t);
-    marginalise_references(b);
+    for (size_t k = first; k < last; ++k) accumulate_side(ranges_[sides_[k].index], sides_[k].side, t, ws);
+    marginalise_references(u, t, ws, sides_.data() + first, nullptr, last - first);
     return;
   }
   // ms-comocap: per kind of range (environment, intra-user, inter-user), the top fraction by
@@ -572,6 +696,7 @@ void Tracker::accumulate_user(size_t u, double t) {
     if (l.index != r.index) return l.index < r.index;
     return l.side < r.side;
   };
+  size_t inter_first = 0, inter_count = 0;  // the kept inter-user candidates, in order
   for (int kind = 0; kind < 3; ++kind) {
     const auto group_end = std::partition(begin, end, [kind](const Candidate& c) { return c.kind == kind; });
     const size_t n = static_cast<size_t>(group_end - begin);
@@ -579,10 +704,14 @@ void Tracker::accumulate_user(size_t u, double t) {
       size_t keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(n)));
       keep = std::min(std::max<size_t>(keep, 1), n);
       if (keep < n) std::nth_element(begin, begin + static_cast<std::ptrdiff_t>(keep - 1), group_end, better);
+      if (kind == 2) {
+        inter_first = static_cast<size_t>(begin - candidates_.begin());
+        inter_count = keep;
+      }
       for (size_t j = 0; j < n; ++j) {
         const Candidate& c = begin[static_cast<std::ptrdiff_t>(j)];
         if (j < keep) {
-          accumulate_side(ranges_[c.index], c.side, t);
+          accumulate_side(ranges_[c.index], c.side, t, ws);
         } else {
           side_done_[2 * c.index + static_cast<size_t>(c.side)] |= kDeselected;
         }
@@ -590,7 +719,7 @@ void Tracker::accumulate_user(size_t u, double t) {
     }
     begin = group_end;
   }
-  marginalise_references(b);
+  marginalise_references(u, t, ws, nullptr, candidates_.data() + inter_first, inter_count);
 }
 
 }  // namespace comocap::filter

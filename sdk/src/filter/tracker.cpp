@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/limits.hpp"
 #include "filter/motion_model.hpp"
 #include "filter/range_model.hpp"
 #include "filter/worker_pool.hpp"
@@ -73,6 +74,7 @@ Status TrackerConfig::validate() const {
   if (!(initial_velocity_sigma > 0.0 && initial_velocity_sigma < 100.0)) return bad("initial_velocity_sigma must lie in (0, 100) m/s");
   if (structure != Structure::Decoupled && structure != Structure::Aggregate) return bad("unknown structure");
   if (threads > 64) return bad("threads must be at most 64");
+  if (reference_workspaces > limits::kMaxUsers) return bad("reference_workspaces must be at most " + std::to_string(limits::kMaxUsers));
   return Status::ok();
 }
 
@@ -90,6 +92,48 @@ Status Tracker::create(const Rig& rig, const TrackerConfig& config, std::unique_
   return Status::ok();
 }
 
+namespace {
+std::string mib(double bytes) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0f MiB", bytes / double(1 << 20));
+  return buf;
+}
+}  // namespace
+
+double Tracker::storage_estimate() const {
+  // Mirrors init_storage (and the monitor's reset): what is sized by users, bodies, nodes and
+  // max_pending. Small fixed parts are left out; the budget is far above them.
+  const double users = static_cast<double>(user_first_.size());
+  const double bodies = static_cast<double>(body_.size()), nodes = static_cast<double>(node_.size());
+  const double pending = static_cast<double>(config_.max_pending);
+  const double d = sizeof(double);
+  double bytes = bodies * (6 * d + 1 + sizeof(Body)) + nodes * sizeof(Node);
+  bytes += pending * (sizeof(QueuedRange) + sizeof(QueuedFix) + 1 + sizeof(std::pair<double, uint32_t>));
+  bytes += bodies * (limits::kInitialisationRanges * sizeof(InitRange) + sizeof(uint16_t));
+  // The monitor: per user, per body, and the [users x users] link times.
+  bytes += users * (sizeof(Mat6d) + 4 * d) + bodies * (sizeof(Mat3) + d + sizeof(int)) + users * users * d;
+  if (!decoupled()) {
+    const double n = 6.0 * bodies;
+    return bytes + n * n * d + n * d;
+  }
+  double max_count = 0.0;
+  for (size_t u = 0; u < user_first_.size(); ++u) {
+    const double n = 6.0 * user_count_[u];
+    bytes += 2 * n * n * d + 3 * n * d + sizeof(UserBlock);
+    max_count = std::max(max_count, static_cast<double>(user_count_[u]));
+  }
+  const double S = 6 * max_count, E = 3 * max_count;
+  const double slots = static_cast<double>(reference_slots_);
+  const double per_worker = slots * (S * E + E * E + E) * d + (3 * S * S + S * S / 4 + 3 * E * E + S * E + E) * d + E * d;
+  bytes += static_cast<double>(std::max<uint32_t>(config_.threads, 1)) * per_worker;
+  bytes += 2 * pending * (sizeof(RangeSide) + 1) + users * (2 * sizeof(uint32_t) + sizeof(std::pair<double, int>) + sizeof(Vec3));
+  if (config_.method == Method::MsComocap) {
+    bytes += 2 * pending * sizeof(Candidate);
+    bytes += users * std::min(static_cast<double>(config_.max_reference_users), users) * sizeof(int);
+  }
+  return bytes;
+}
+
 Status Tracker::init_storage() {
   const auto& users = rig_.users();
   const auto& trs = rig_.transceivers();
@@ -97,51 +141,101 @@ Status Tracker::init_storage() {
   user_first_.assign(users.size(), 0);
   user_count_.assign(users.size(), 0);
   // Body transceivers grouped by user (users in rig order, transceivers in rig order within).
-  for (size_t u = 0; u < users.size(); ++u) {
-    user_first_[u] = static_cast<int>(body_.size());
-    for (size_t i = 0; i < trs.size(); ++i) {
-      if (trs[i].user != users[u].id) continue;
-      node_[i].body = static_cast<int>(body_.size());
-      body_.push_back({trs[i].id, static_cast<int>(u), static_cast<int>(i)});
+  std::vector<int> user_of(trs.size(), -1);
+  for (size_t i = 0; i < trs.size(); ++i) {
+    if (!trs[i].is_environment()) {
+      user_of[i] = rig_.user_index(trs[i].user);
+      ++user_count_[static_cast<size_t>(user_of[i])];
     }
-    user_count_[u] = static_cast<int>(body_.size()) - user_first_[u];
+  }
+  for (size_t u = 1; u < users.size(); ++u) user_first_[u] = user_first_[u - 1] + user_count_[u - 1];
+  body_.resize(rig_.body_count());
+  {
+    std::vector<int> fill(user_first_);
+    for (size_t i = 0; i < trs.size(); ++i) {
+      if (user_of[i] < 0) continue;
+      const int b = fill[static_cast<size_t>(user_of[i])]++;
+      node_[i].body = b;
+      body_[static_cast<size_t>(b)] = {trs[i].id, user_of[i], static_cast<int>(i)};
+    }
   }
   for (size_t i = 0; i < trs.size(); ++i) {
     if (!trs[i].is_environment()) continue;
     node_[i].env_position = trs[i].position;
     node_[i].env_variance = trs[i].position_sigma * trs[i].position_sigma;
   }
+  // Refuse what cannot be held before allocating it: the dense covariance, then the whole.
+  if (!decoupled() && body_.size() > limits::kMaxDenseBodyTransceivers) {
+    const size_t n = 6 * body_.size();
+    char gib[32];
+    std::snprintf(gib, sizeof gib, "%.1f GiB", static_cast<double>(n) * static_cast<double>(n) * 8.0 / double(1 << 30));
+    return {COMOCAP_ERROR_OUT_OF_MEMORY,
+            std::string(config_.method == Method::Joint ? "joint" : "the aggregate structure") + " keeps a dense " +
+                std::to_string(n) + " x " + std::to_string(n) + " covariance (" + gib + ") for " +
+                std::to_string(body_.size()) + " body transceivers: at most " +
+                std::to_string(limits::kMaxDenseBodyTransceivers) +
+                " body transceivers (limits::kMaxDenseBodyTransceivers); comocap and ms-comocap in the "
+                "decoupled structure keep one block per user"};
+  }
+  if (decoupled() && users.size() > 1) {
+    size_t refs = users.size() - 1;
+    if (config_.method == Method::MsComocap && config_.max_reference_users > 0) {
+      refs = std::min<size_t>(refs, config_.max_reference_users);
+    }
+    const size_t cap = config_.reference_workspaces ? config_.reference_workspaces : limits::kReferenceWorkspaces;
+    reference_slots_ = std::max<size_t>(1, std::min(refs, cap));
+  }
+  const double need = storage_estimate();
+  if (need > static_cast<double>(limits::kMaxTrackerBytes)) {
+    return {COMOCAP_ERROR_OUT_OF_MEMORY,
+            "the tracker would need " + mib(need) + " for " + std::to_string(users.size()) + " users, " +
+                std::to_string(body_.size()) + " body transceivers and max_pending " +
+                std::to_string(config_.max_pending) + " (" + (decoupled() ? "decoupled" : "dense") +
+                "): at most " + mib(static_cast<double>(limits::kMaxTrackerBytes)) + " (limits::kMaxTrackerBytes)"};
+  }
   const Eigen::Index n = static_cast<Eigen::Index>(6 * body_.size());
   x_ = Eigen::VectorXd::Zero(n);
   if (decoupled()) {
     blocks_.resize(users.size());
+    int max_count = 0;
     for (size_t u = 0; u < users.size(); ++u) {
       UserBlock& b = blocks_[u];
       b.offset = 6 * user_first_[u];
       b.size = 6 * user_count_[u];
       b.P = Eigen::MatrixXd::Zero(b.size, b.size);
-      b.info = b.L = b.M = b.W = b.P;
-      b.info_pp = Eigen::MatrixXd::Zero(b.size / 2, b.size / 2);
+      b.info = b.P;
       b.g = b.tmp = Eigen::VectorXd::Zero(b.size);
       b.coords.reserve(static_cast<size_t>(b.size));
-      b.refs.resize(users.size());
-      for (size_t v = 0; v < users.size(); ++v) {
-        if (v == u) continue;
-        ReferenceTerms& r = b.refs[v];
-        const Eigen::Index m = 3 * user_count_[v];
-        r.cross = Eigen::MatrixXd::Zero(b.size, m);
-        r.G = r.cross;
-        r.ee = r.Le = r.Me = r.Xe = Eigen::MatrixXd::Zero(m, m);
-        r.ge = r.tmp = Eigen::VectorXd::Zero(m);
-        r.coords.reserve(static_cast<size_t>(m));
+      max_count = std::max(max_count, user_count_[u]);
+    }
+    // Workspaces per thread taking part, for the largest user as target and as reference.
+    const Eigen::Index S = 6 * max_count, E = 3 * max_count;
+    workspaces_.resize(std::max<uint32_t>(config_.threads, 1));
+    for (Workspace& ws : workspaces_) {
+      ws.slots.resize(reference_slots_);
+      for (ReferenceSlot& slot : ws.slots) {
+        slot.cross_buf = Eigen::VectorXd::Zero(S * E);
+        slot.ee_buf = Eigen::VectorXd::Zero(E * E);
+        slot.ge_buf = Eigen::VectorXd::Zero(E);
       }
+      ws.bound.reserve(reference_slots_);
+      ws.batch.reserve(reference_slots_);
+      ws.L = ws.M = ws.W = Eigen::VectorXd::Zero(S * S);
+      ws.info_pp = Eigen::VectorXd::Zero((S / 2) * (S / 2));
+      ws.Le = ws.Me = ws.Xe = Eigen::VectorXd::Zero(E * E);
+      ws.G = Eigen::VectorXd::Zero(S * E);
+      ws.tmp = Eigen::VectorXd::Zero(E);
+      ws.coords.reserve(static_cast<size_t>(E));
     }
     sides_.resize(2 * static_cast<size_t>(config_.max_pending));
     side_done_.assign(2 * static_cast<size_t>(config_.max_pending), 0);
     side_start_.assign(users.size() + 1, 0u);
     side_fill_.assign(users.size(), 0u);
-    if (config_.method == Method::MsComocap) candidates_.resize(2 * static_cast<size_t>(config_.max_pending));
-    reference_allowed_.assign(users.size() * users.size(), 1);
+    if (config_.method == Method::MsComocap) {
+      candidates_.resize(2 * static_cast<size_t>(config_.max_pending));
+      const size_t k = config_.max_reference_users;
+      if (k > 0 && users.size() > k + 1) allowed_refs_.assign(users.size() * k, 0);
+    }
     user_distance_.reserve(users.size());
     user_centre_.assign(users.size(), Vec3::Zero());
     if (config_.threads > 1) pool_ = std::make_unique<WorkerPool>(config_.threads - 1);
@@ -150,13 +244,13 @@ Status Tracker::init_storage() {
     h_ = Eigen::VectorXd::Zero(n);
   }
   initialised_.assign(body_.size(), 0);
+  uninitialised_ = body_.size();
   ranges_.reserve(config_.max_pending);
   fixes_.reserve(config_.max_pending);
   done_.assign(config_.max_pending, 0);
   scores_.reserve(config_.max_pending);
-  init_range_ = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(body_.size()),
-                                          static_cast<Eigen::Index>(trs.size()), kNaN);
-  init_time_ = init_range_;
+  init_ranges_.resize(body_.size() * limits::kInitialisationRanges);
+  init_count_.assign(body_.size(), 0);
   gate_chi2_3_ = config_.gate_chi2 > 0.0 ? chi2_3_matching(config_.gate_chi2) : 0.0;
   std::vector<int> body_user(body_.size());
   for (size_t b = 0; b < body_.size(); ++b) body_user[b] = body_[b].user;
@@ -289,6 +383,11 @@ void Tracker::init_body(int body, const Vec3& p, const Vec3& v, double p_sigma, 
   const Eigen::Index o = 6 * body;
   x_.segment<3>(o) = p;
   x_.segment<3>(o + 3) = v;
+  if (!initialised_[static_cast<size_t>(body)] && --uninitialised_ == 0) {
+    // Everyone is tracked: the initialisation bookkeeping is not needed any more.
+    std::vector<InitRange>().swap(init_ranges_);
+    std::vector<uint16_t>().swap(init_count_);
+  }
   initialised_[static_cast<size_t>(body)] = 1;
   if (decoupled()) {
     UserBlock& b = blocks_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)];
@@ -458,9 +557,7 @@ void Tracker::process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t 
       const int self = side == 0 ? q.a : q.b, other = side == 0 ? q.b : q.a;
       const int body = node_[static_cast<size_t>(self)].body;
       if (body < 0 || initialised_[static_cast<size_t>(body)] || !node_known(other)) continue;
-      if (init_time_(body, other) > q.m.time) continue;  // keep the latest (NaN: none yet)
-      init_range_(body, other) = q.m.range;
-      init_time_(body, other) = q.m.time;
+      record_init_range(body, other, q.m.range, q.m.time, t);
     }
   }
   for (size_t i = f_begin; i < f_end; ++i) {
@@ -683,6 +780,38 @@ bool Tracker::scalar_update(int b1, const Vec3& c1, int b2, const Vec3& c2, doub
   return true;
 }
 
+void Tracker::record_init_range(int body, int node, double range, double time, double t_step) {
+  // The latest range from the body to each known node, kept in ascending node order (the order
+  // multilateration takes them in). When the list is full, ranges too old to be used again go
+  // first; then the highest node index, if the new one is lower (multilateration takes the
+  // lowest fresh ones), else the new range is not kept.
+  InitRange* e = init_ranges_.data() + static_cast<size_t>(body) * limits::kInitialisationRanges;
+  uint16_t& n = init_count_[static_cast<size_t>(body)];
+  auto below = [](const InitRange& r, int k) { return r.node < k; };
+  size_t i = static_cast<size_t>(std::lower_bound(e, e + n, node, below) - e);
+  if (i < n && e[i].node == node) {
+    if (e[i].time > time) return;  // keep the latest
+    e[i].range = range;
+    e[i].time = time;
+    return;
+  }
+  if (n == limits::kInitialisationRanges) {
+    uint16_t kept = 0;
+    for (uint16_t r = 0; r < n; ++r) {
+      if (!(t_step - e[r].time > kInitWindow)) e[kept++] = e[r];
+    }
+    n = kept;
+    i = static_cast<size_t>(std::lower_bound(e, e + n, node, below) - e);
+    if (n == limits::kInitialisationRanges) {
+      if (i == n) return;
+      --n;
+    }
+  }
+  std::copy_backward(e + i, e + n, e + n + 1);
+  e[i] = {node, range, time};
+  ++n;
+}
+
 bool Tracker::try_initialise(int body, double t) {
   // Multilateration: least squares on |p - a_i| = r_i over known anchors heard recently.
   // Linear start (differences of squared ranges), then Gauss-Newton on the ranges themselves.
@@ -690,11 +819,12 @@ bool Tracker::try_initialise(int body, double t) {
   Vec3 anchors[kMaxAnchors];
   double ranges[kMaxAnchors];
   int n = 0;
-  for (Eigen::Index k = 0; k < init_range_.cols() && n < kMaxAnchors; ++k) {
-    const double r = init_range_(body, k);
-    if (std::isnan(r) || t - init_time_(body, k) > kInitWindow || !node_known(static_cast<int>(k))) continue;
-    anchors[n] = node_position(static_cast<int>(k));
-    ranges[n] = r;
+  const InitRange* heard = init_ranges_.data() + static_cast<size_t>(body) * limits::kInitialisationRanges;
+  for (size_t k = 0; k < init_count_[static_cast<size_t>(body)] && n < kMaxAnchors; ++k) {
+    const InitRange& e = heard[k];  // ascending node index
+    if (t - e.time > kInitWindow || !node_known(e.node)) continue;
+    anchors[n] = node_position(e.node);
+    ranges[n] = e.range;
     ++n;
   }
   if (n < 4) return false;

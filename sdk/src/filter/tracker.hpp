@@ -55,6 +55,9 @@ struct TrackerConfig {
   Structure structure = Structure::Decoupled;
   uint32_t threads = 0;
   uint32_t max_reference_users = 3;  // ms-comocap, decoupled; 0 = all
+  // Decoupled: reference-term workspaces per worker thread; 0 = limits::kReferenceWorkspaces
+  // (fewer only to test the batching past that many references; the result is the same).
+  uint32_t reference_workspaces = 0;
   Status validate() const;
 };
 
@@ -98,7 +101,8 @@ class Tracker {
   UserStatus user_status(uint32_t user_id) const;
 
   // For tests and benchmarks: the aggregate state and covariance, body transceivers in rig order.
-  // In the decoupled structure the covariance is assembled from the users' blocks (allocates).
+  // In the decoupled structure the covariance is assembled from the users' blocks (allocates a
+  // dense 6N x 6N matrix: small rigs only).
   const Eigen::VectorXd& state() const { return x_; }
   Eigen::MatrixXd covariance() const;
   bool decoupled() const {
@@ -132,21 +136,31 @@ class Tracker {
 
   // What one user's ranges to another user (a reference) say about that reference's position
   // error, kept to be marginalised out at the end of the step (a consider / Schmidt treatment).
-  struct ReferenceTerms {
-    Eigen::MatrixXd cross;  // Lambda_{T,e}: user states x reference positions
-    Eigen::MatrixXd ee;     // Lambda_{e,e}
-    Eigen::VectorXd ge;
-    Eigen::MatrixXd Le, Me, Xe, G;  // workspaces
-    Eigen::VectorXd tmp;
-    std::vector<Eigen::Index> coords;  // reference position coordinates in use
-    bool touched = false;
+  // A workspace of a worker thread, bound to one reference user while a user's step is
+  // accumulated; its buffers are sized at creation for the largest users and viewed with the
+  // bound pair's dimensions.
+  struct ReferenceSlot {
+    Eigen::VectorXd cross_buf, ee_buf, ge_buf;
+    int user = -1;                 // the reference user bound, -1: free
+    Eigen::Index rows = 0, m = 0;  // the target's state size, 3 x the reference's transceivers
+    Eigen::Map<Eigen::MatrixXd> cross() { return {cross_buf.data(), rows, m}; }  // Lambda_{T,e}
+    Eigen::Map<Eigen::MatrixXd> ee() { return {ee_buf.data(), m, m}; }           // Lambda_{e,e}
+    Eigen::Map<Eigen::VectorXd> ge() { return {ge_buf.data(), m}; }
   };
-  // One user's filter in the decoupled structure, with its workspaces (allocated at creation).
+  // A worker thread's workspaces for the decoupled step (allocated at creation): reference terms
+  // and the matrices of a marginalisation and of an update. Every use writes what it reads.
+  struct Workspace {
+    std::vector<ReferenceSlot> slots;
+    std::vector<int> bound;  // slots in use, in order of first contact
+    std::vector<int> batch;  // past the slots: the reference users of the current batch, ascending
+    bool overflow = false;   // a reference found no free slot in this user's step
+    Eigen::VectorXd L, M, W, info_pp, Le, Me, Xe, G, tmp;
+    std::vector<Eigen::Index> coords;  // reference position coordinates in use
+  };
+  // One user's filter in the decoupled structure (allocated at creation).
   struct UserBlock {
-    std::vector<ReferenceTerms> refs;  // by user index (own index unused)
     Eigen::Index offset = 0, size = 0;  // into x_
-    Eigen::MatrixXd P, info, L, M, W;
-    Eigen::MatrixXd info_pp;  // workspace: a reference's information on the positions
+    Eigen::MatrixXd P, info;
     Eigen::VectorXd g, tmp;
     std::vector<Eigen::Index> coords;   // local coordinates of initialised transceivers
     bool touched = false;
@@ -179,15 +193,29 @@ class Tracker {
   bool linearise_side(const QueuedRange& q, int side, double t_step, Eigen::Matrix<double, 12, 1>* h,
                       int* body_self, int* body_other_same_user, double* innovation,
                       double* variance, double* prior_variance) const;
-  void accumulate_side(const QueuedRange& q, int side, double t_step);
+  void accumulate_side(const QueuedRange& q, int side, double t_step, Workspace& ws);
   void accumulate_fix(const QueuedFix& q);
-  void accumulate_user(size_t user, double t);  // its sides, then its references
-  void batch_update(UserBlock& b);
-  void batch_update_positions(UserBlock& b);
+  void accumulate_user(size_t user, double t, Workspace& ws);  // its sides, then its references
+  void batch_update(UserBlock& b, Workspace& ws);
+  void batch_update_positions(UserBlock& b, Workspace& ws);
   void clear_information(UserBlock& b);  // after a step, whether it was applied or not
   void abandon_step(UserBlock& b);       // a factorisation failed: the step's information is dropped
-  void marginalise_references(UserBlock& b);
+  // The slot bound to ref_user for this user's step, binding a free one; null when none is free.
+  ReferenceSlot* reference_slot(Workspace& ws, int ref_user, Eigen::Index rows);
+  void add_reference_terms(ReferenceSlot& slot, Eigen::Index la, Eigen::Index le,
+                           const Eigen::Matrix<double, 12, 1>& h, double w, double y);
+  // Marginalises the user's references in ascending user order, then frees the slots; past the
+  // slots, in batches of references, their ranges linearised again (inter_* name the user's
+  // inter-user sides in the order they were accumulated).
+  void marginalise_references(size_t user, double t, Workspace& ws, const RangeSide* inter_sides,
+                              const Candidate* inter_candidates, size_t inter_count);
+  void marginalise_reference(UserBlock& b, Workspace& ws, ReferenceSlot& slot);
+  void release_slot(ReferenceSlot& slot);
+  bool reference_allowed(size_t user, size_t ref) const;
   void choose_reference_users();
+  // What init_storage would allocate (bytes), from the rig and the config alone.
+  double storage_estimate() const;
+  void record_init_range(int body, int node, double range, double time, double t_step);
   Mat3 position_covariance(int body) const;
   Mat3 position_cross_covariance(int a, int b) const;
   Eigen::Index local_offset(int body) const;
@@ -227,12 +255,25 @@ class Tracker {
   std::vector<Candidate> candidates_;                // ms-comocap: aligned with sides_
   double step_time_ = 0.0;                           // the decoupled step's time, for workers
   std::vector<UserBlock> blocks_;                    // decoupled structure only
-  std::vector<unsigned char> reference_allowed_;     // [target x user], ms-comocap's nearest users
+  std::vector<Workspace> workspaces_;                // decoupled: one per thread taking part
+  size_t reference_slots_ = 0;                       // per workspace
+  // ms-comocap: each user's nearest max_reference_users users, ascending ([users x k]), unless
+  // every user may be a reference (all_references_).
+  std::vector<int> allowed_refs_;
+  bool all_references_ = true;
   std::vector<std::pair<double, int>> user_distance_;  // scratch
   std::vector<Vec3> user_centre_;                    // scratch
   std::unique_ptr<class WorkerPool> pool_;
-  // Initialisation: the latest range from each uninitialised body to each node.
-  Eigen::MatrixXd init_range_, init_time_;  // [body x node]
+  // Initialisation: per uninitialised body, the latest range to each known node heard (at most
+  // limits::kInitialisationRanges, ascending node index; [body x that]), freed once every body
+  // is initialised.
+  struct InitRange {
+    int node;
+    double range, time;
+  };
+  std::vector<InitRange> init_ranges_;
+  std::vector<uint16_t> init_count_;
+  size_t uninitialised_ = 0;
   uint64_t seq_ = 0;
   uint64_t steps_ = 0;
   uint64_t refused_since_advance_ = 0;

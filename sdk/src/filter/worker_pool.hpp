@@ -1,7 +1,8 @@
 // A fixed set of worker threads that run one indexed task list at a time, with the calling
 // thread taking part. No allocation per run: tasks are a function pointer and a context.
 // Which thread runs which index does not matter to the results: every index writes only its own
-// outputs (the filter gives each user's update its own index).
+// outputs (the filter gives each user's update its own index). A task is told which worker runs
+// it (0: the calling thread, 1..workers: the pool's), so that it can use that worker's scratch.
 #pragma once
 
 #include <atomic>
@@ -15,11 +16,11 @@ namespace comocap::filter {
 
 class WorkerPool {
  public:
-  using Task = void (*)(void* context, size_t index);
+  using Task = void (*)(void* context, size_t index, size_t worker);
 
   explicit WorkerPool(unsigned workers) {
     threads_.reserve(workers);
-    for (unsigned i = 0; i < workers; ++i) threads_.emplace_back([this] { loop(); });
+    for (unsigned i = 0; i < workers; ++i) threads_.emplace_back([this, i] { loop(i + 1); });
   }
   ~WorkerPool() {
     {
@@ -44,16 +45,16 @@ class WorkerPool {
       ++generation_;
     }
     wake_.notify_all();
-    drain();
+    drain(0);
     std::unique_lock<std::mutex> lock(mutex_);
     done_.wait(lock, [this] { return remaining_ == 0; });
   }
 
  private:
-  void drain() {
-    for (size_t i = next_.fetch_add(1); i < count_; i = next_.fetch_add(1)) task_(context_, i);
+  void drain(size_t worker) {
+    for (size_t i = next_.fetch_add(1); i < count_; i = next_.fetch_add(1)) task_(context_, i, worker);
   }
-  void loop() {
+  void loop(size_t worker) {
     size_t seen = 0;
     while (true) {
       {
@@ -62,7 +63,7 @@ class WorkerPool {
         if (stop_) return;
         seen = generation_;
       }
-      drain();
+      drain(worker);
       {
         std::lock_guard<std::mutex> lock(mutex_);
         --remaining_;

@@ -1,0 +1,267 @@
+// The tracker's memory is linear in its users, and what it cannot hold is refused at creation:
+// a tracker for 1,000 users x 13 body transceivers (decoupled comocap and ms-comocap) is created
+// and run within a per-user bound; the dense covariances (joint, aggregate) and rigs beyond the
+// byte budget are refused at once, naming the limit.
+//
+// Each creation runs in a child process under an address-space limit (so that an implementation
+// that tried to allocate tens of gigabytes fails there, not on the machine), and its peak
+// resident memory is read from the kernel (VmHWM, reset first through /proc/self/clear_refs).
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <string>
+
+#include "core/limits.hpp"
+#include "filter/tracker.hpp"
+
+namespace comocap::filter {
+namespace {
+
+// users x per_user body transceivers and `anchors` room transceivers, ids unique for any size.
+Rig big_rig(int users, int per_user, int anchors) {
+  Rig rig;
+  for (int u = 0; u < users; ++u) {
+    EXPECT_TRUE(rig.add_user({static_cast<uint32_t>(u + 1), ""}));
+    for (int k = 0; k < per_user; ++k) {
+      TransceiverDesc t;
+      t.id = static_cast<uint32_t>(1000000 + u * 1000 + k);
+      t.user = static_cast<uint32_t>(u + 1);
+      EXPECT_TRUE(rig.add_transceiver(t));
+    }
+  }
+  for (int e = 0; e < anchors; ++e) {
+    TransceiverDesc t;
+    t.id = static_cast<uint32_t>(10 + e);
+    t.position = Vec3(e % 2 ? 20.0 : -20.0, e % 3 ? 2.5 : 0.2, e % 4 < 2 ? -20.0 : 20.0);
+    EXPECT_TRUE(rig.add_transceiver(t));
+  }
+  return rig;
+}
+
+long status_kb(const char* field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  const size_t n = std::strlen(field);
+  while (std::getline(in, line)) {
+    if (line.compare(0, n, field) == 0) return std::atol(line.c_str() + n + 1);
+  }
+  return -1;
+}
+
+struct ChildResult {
+  int code = 1;             // 0: the body returned true
+  double seconds = 0.0;     // the body's wall time
+  long peak_kb = -1;        // VmHWM during the body, minus the resident memory before it
+  char message[512] = {};
+};
+
+// Runs body in a child process limited to `limit_bytes` more address space than it starts with.
+ChildResult in_child(size_t limit_bytes, const std::function<bool(std::string*)>& body) {
+  int fd[2];
+  EXPECT_EQ(pipe(fd), 0);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fd[0]);
+    ChildResult r;
+    rlimit lim{};
+    const size_t vm = static_cast<size_t>(status_kb("VmSize:")) * 1024;
+    lim.rlim_cur = lim.rlim_max = vm + limit_bytes;
+    setrlimit(RLIMIT_AS, &lim);
+    {
+      std::ofstream clear("/proc/self/clear_refs");
+      clear << "5";  // resets VmHWM to the current resident size
+    }
+    const long rss0 = status_kb("VmRSS:");
+    std::string message;
+    const auto start = std::chrono::steady_clock::now();
+    bool ok = false;
+    try {
+      ok = body(&message);
+    } catch (const std::bad_alloc&) {
+      message = "std::bad_alloc";
+    }
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    r.peak_kb = status_kb("VmHWM:") - rss0;
+    r.code = ok ? 0 : 1;
+    std::snprintf(r.message, sizeof r.message, "%s", message.c_str());
+    (void)!write(fd[1], &r, sizeof r);
+    _exit(0);
+  }
+  close(fd[1]);
+  ChildResult r;
+  const ssize_t got = read(fd[0], &r, sizeof r);
+  close(fd[0]);
+  int wstatus = 0;
+  waitpid(pid, &wstatus, 0);
+  if (got != static_cast<ssize_t>(sizeof r)) {
+    r.code = 2;
+    std::snprintf(r.message, sizeof r.message, "the child died (wait status %d)", wstatus);
+  }
+  return r;
+}
+
+// The linear model the tracker must keep to: bytes per user (13 body transceivers: two 78 x 78
+// covariance-sized matrices of its own, initialisation bookkeeping, the monitor) and a constant
+// (the measurement queues of max_pending, workspaces).
+constexpr double kBytesPerUser = 256.0 * 1024;
+constexpr double kFixedBytes = 96.0 * 1024 * 1024;
+constexpr size_t kChildLimit = size_t(3) << 30;  // address space a child may add
+
+// Creates the tracker, pushes a frame of ranges (every body to four anchors, and each user's
+// first transceiver to its neighbour's), advances twice and reads every estimate back.
+bool create_and_run(const Rig& rig, const TrackerConfig& c, std::string* message) {
+  std::unique_ptr<Tracker> t;
+  Status s = Tracker::create(rig, c, &t);
+  if (!s) {
+    *message = s.message();
+    return false;
+  }
+  const auto& trs = rig.transceivers();
+  std::vector<uint32_t> anchors, bodies;
+  for (const auto& d : trs) (d.is_environment() ? anchors : bodies).push_back(d.id);
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    const Vec3 p(0.01 * static_cast<double>(i % 1000), 1.0, 0.001 * static_cast<double>(i));
+    s = t->set_initial_state(bodies[i], p, Vec3::Zero(), 0.05, 0.5);
+    if (!s) {
+      *message = s.message();
+      return false;
+    }
+  }
+  for (double time : {0.01, 0.02}) {
+    for (size_t i = 0; i < bodies.size(); ++i) {
+      TransceiverEstimate e;
+      t->estimate(bodies[i], &e);
+      for (size_t k = 0; k < 4 && k < anchors.size(); ++k) {  // within max_pending at 1,000 users
+        const uint32_t a = anchors[(i + k) % anchors.size()];
+        const Vec3& ap = trs[static_cast<size_t>(rig.transceiver_index(a))].position;
+        s = t->push_range({time, bodies[i], a, (e.position - ap).norm() + 0.001, 0.002, 0});
+        if (!s) break;
+      }
+      if (s && i + 13 < bodies.size() && i % 13 == 0) {
+        TransceiverEstimate o;
+        t->estimate(bodies[i + 13], &o);
+        s = t->push_range({time, bodies[i], bodies[i + 13], (e.position - o.position).norm(), 0.002, 0});
+      }
+      if (!s) {
+        *message = s.message();
+        return false;
+      }
+    }
+    s = t->advance(time);
+    if (!s) {
+      *message = s.message();
+      return false;
+    }
+  }
+  if (t->diagnostics().used == 0) {
+    *message = "no range was used";
+    return false;
+  }
+  for (uint32_t id : bodies) {
+    TransceiverEstimate e;
+    if (!t->estimate(id, &e) || !e.initialised || !e.position.allFinite()) {
+      *message = "transceiver " + std::to_string(id) + " has no estimate";
+      return false;
+    }
+  }
+  return true;
+}
+
+TrackerConfig config_for(Method m, Structure s = Structure::Decoupled) {
+  TrackerConfig c;
+  c.method = m;
+  c.structure = s;
+  return c;
+}
+
+class ThousandUsers : public ::testing::TestWithParam<Method> {};
+
+TEST_P(ThousandUsers, CreatedAndRunWithinALinearBound) {
+  const Method method = GetParam();
+  const TrackerConfig c = config_for(method);
+  long peak_kb[3] = {0, 0, 0};
+  int i = 0;
+  for (int users : {10, 100, 1000}) {
+    const Rig rig = big_rig(users, 13, 8);
+    const ChildResult r = in_child(kChildLimit, [&](std::string* m) { return create_and_run(rig, c, m); });
+    ASSERT_EQ(r.code, 0) << method_name(method) << ", " << users << " users: " << r.message;
+    const double bound = kFixedBytes + kBytesPerUser * users;
+    EXPECT_LT(static_cast<double>(r.peak_kb) * 1024, bound)
+        << method_name(method) << ", " << users << " users: peak " << r.peak_kb << " kB";
+    RecordProperty("peak_kb_" + std::to_string(users), std::to_string(r.peak_kb));
+    RecordProperty("seconds_" + std::to_string(users), std::to_string(r.seconds));
+    std::printf("%s, %d users x 13: peak +%ld kB, %.3f s\n", method_name(method), users, r.peak_kb, r.seconds);
+    peak_kb[i++] = r.peak_kb;
+  }
+  // Linear: the 900 users added cost at most kBytesPerUser each.
+  EXPECT_LT(static_cast<double>(peak_kb[2] - peak_kb[1]) * 1024, 900 * kBytesPerUser);
+}
+
+INSTANTIATE_TEST_SUITE_P(Decoupled, ThousandUsers, ::testing::Values(Method::Comocap, Method::MsComocap),
+                         [](const auto& p) { return p.param == Method::Comocap ? "comocap" : "ms_comocap"; });
+
+TEST(TrackerMemory, DenseCovariancesAreRefusedAtOnce) {
+  // 13,000 body transceivers: a 78,000 x 78,000 covariance (48.7 GB) is refused before anything
+  // of that size is allocated, naming the limit; the structure keeps working below it.
+  const Rig rig = big_rig(1000, 13, 8);
+  struct Case {
+    Method method;
+    Structure structure;
+    const char* names;
+  };
+  for (const Case& k : {Case{Method::Joint, Structure::Decoupled, "joint"},
+                        Case{Method::Comocap, Structure::Aggregate, "aggregate"},
+                        Case{Method::EnvOnly, Structure::Aggregate, "aggregate"}}) {
+    const TrackerConfig c = config_for(k.method, k.structure);
+    const ChildResult r = in_child(kChildLimit, [&](std::string* m) {
+      std::unique_ptr<Tracker> t;
+      const Status s = Tracker::create(rig, c, &t);
+      *m = s.message();
+      return s.code() == COMOCAP_ERROR_OUT_OF_MEMORY;
+    });
+    ASSERT_EQ(r.code, 0) << k.names << ": " << r.message;
+    const std::string m = r.message;
+    EXPECT_NE(m.find(k.names), std::string::npos) << m;
+    EXPECT_NE(m.find("78000 x 78000"), std::string::npos) << m;
+    EXPECT_NE(m.find("at most " + std::to_string(limits::kMaxDenseBodyTransceivers) + " body transceivers"),
+              std::string::npos) << m;
+    EXPECT_LT(r.peak_kb, 64 * 1024) << k.names << " allocated before refusing";
+  }
+  // Below the limit the dense structure is created.
+  const Rig small = big_rig(1, 256, 4);
+  std::unique_ptr<Tracker> t;
+  EXPECT_TRUE(Tracker::create(small, config_for(Method::Joint, Structure::Aggregate), &t));
+}
+
+TEST(TrackerMemory, BeyondTheByteBudgetIsRefusedAtOnce) {
+  // 200 users x 256 transceivers: each user's filter is 1536 x 1536 (two such matrices, 38 MB),
+  // 7.5 GB in all: over the tracker's budget, refused before allocating.
+  const Rig rig = big_rig(200, static_cast<int>(limits::kMaxTransceiversPerUser), 4);
+  const ChildResult r = in_child(kChildLimit, [&](std::string* m) {
+    std::unique_ptr<Tracker> t;
+    const Status s = Tracker::create(rig, config_for(Method::Comocap), &t);
+    *m = s.message();
+    return s.code() == COMOCAP_ERROR_OUT_OF_MEMORY;
+  });
+  ASSERT_EQ(r.code, 0) << r.message;
+  const std::string m = r.message;
+  EXPECT_NE(m.find("at most " + std::to_string(limits::kMaxTrackerBytes >> 20) + " MiB"), std::string::npos) << m;
+  EXPECT_LT(r.peak_kb, 64 * 1024) << "allocated before refusing";
+  // A queue capacity whose buffers alone exceed the budget, likewise.
+  TrackerConfig c = config_for(Method::Comocap);
+  c.max_pending = 4000000000u;
+  std::unique_ptr<Tracker> t;
+  const Status s = Tracker::create(big_rig(2, 3, 4), c, &t);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_OUT_OF_MEMORY) << s.message();
+  EXPECT_NE(s.message().find("MiB"), std::string::npos) << s.message();
+}
+
+}  // namespace
+}  // namespace comocap::filter
