@@ -291,4 +291,50 @@ TEST(CApi, RigErrorsCarryMessages) {
   comocap_rig_destroy(rig);
 }
 
+
+TEST(CApi, RigLimitsAndTrackerSizeAreRefusedWithMessages) {
+  // Users, transceivers of a user (comocap_rig_add_*), refused with RIG_INVALID naming the limit.
+  comocap_rig rig = nullptr;
+  ASSERT_EQ(comocap_rig_create(&rig), COMOCAP_SUCCESS);
+  comocap_user_info ui = COMOCAP_USER_INFO_INIT;
+  for (uint32_t u = 1; u <= 4096; ++u) {
+    ui.user_id = u;
+    ASSERT_EQ(comocap_rig_add_user(rig, &ui), COMOCAP_SUCCESS);
+  }
+  ui.user_id = 4097;
+  EXPECT_EQ(comocap_rig_add_user(rig, &ui), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(std::string(comocap_rig_last_error(rig)).find("at most 4096 (limits::kMaxUsers)"), std::string::npos)
+      << comocap_rig_last_error(rig);
+  comocap_transceiver_info ti = COMOCAP_TRANSCEIVER_INFO_INIT;
+  ti.user_id = 1;
+  for (uint32_t k = 0; k < 256; ++k) {
+    ti.transceiver_id = 100000 + k;
+    ASSERT_EQ(comocap_rig_add_transceiver(rig, &ti), COMOCAP_SUCCESS);
+  }
+  ti.transceiver_id = 200000;
+  EXPECT_EQ(comocap_rig_add_transceiver(rig, &ti), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(std::string(comocap_rig_last_error(rig)).find("at most 256 per user"), std::string::npos)
+      << comocap_rig_last_error(rig);
+  comocap_rig_destroy(rig);
+
+  // A tracker it could not hold: 1,000 users x 13 with the joint EKF, refused at once.
+  RigBuilder big(0, 0, 4);
+  for (uint32_t u = 1; u <= 1000; ++u) {
+    ui.user_id = u;
+    ASSERT_EQ(comocap_rig_add_user(big.rig, &ui), COMOCAP_SUCCESS);
+    for (uint32_t k = 0; k < 13; ++k) {
+      ti.transceiver_id = 1000000 + 100 * u + k;
+      ti.user_id = u;
+      ASSERT_EQ(comocap_rig_add_transceiver(big.rig, &ti), COMOCAP_SUCCESS);
+    }
+  }
+  comocap_tracker_config c = COMOCAP_TRACKER_CONFIG_INIT;
+  c.method = COMOCAP_METHOD_JOINT;
+  comocap_tracker t = nullptr;
+  EXPECT_EQ(comocap_tracker_create(big.rig, &c, &t), COMOCAP_ERROR_OUT_OF_MEMORY);
+  EXPECT_EQ(t, nullptr);
+  EXPECT_NE(std::string(comocap_rig_last_error(big.rig)).find("joint keeps a dense 78000 x 78000 covariance"),
+            std::string::npos) << comocap_rig_last_error(big.rig);
+}
+
 }  // namespace

@@ -2,6 +2,12 @@
 #include "core/rig.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "core/limits.hpp"
 
 namespace comocap {
 namespace {
@@ -73,6 +79,79 @@ TEST(Rig, ReservedAndNonFiniteValuesAreRefused) {
   t.position = Vec3(std::nan(""), 0, 0);
   EXPECT_EQ(rig.add_transceiver(t).code(), COMOCAP_ERROR_NOT_FINITE);
   EXPECT_EQ(rig.transceivers().size(), 0u);
+}
+
+
+TEST(Rig, UsersAndTransceiversBeyondTheLimitsAreRefused) {
+  Rig rig;
+  for (uint32_t u = 1; u <= limits::kMaxUsers; ++u) ASSERT_TRUE(rig.add_user({u, ""}));
+  Status s = rig.add_user({limits::kMaxUsers + 1, ""});
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(s.message().find("at most 4096 (limits::kMaxUsers)"), std::string::npos) << s.message();
+  EXPECT_EQ(rig.users().size(), limits::kMaxUsers);
+  // One user's body transceivers.
+  TransceiverDesc t;
+  t.user = 1;
+  for (uint32_t k = 0; k < limits::kMaxTransceiversPerUser; ++k) {
+    t.id = 1000000 + k;
+    ASSERT_TRUE(rig.add_transceiver(t));
+  }
+  t.id = 2000000;
+  s = rig.add_transceiver(t);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(s.message().find("user 1 wears 256 transceivers already, at most 256 per user"), std::string::npos)
+      << s.message();
+  t.user = 2;
+  EXPECT_TRUE(rig.add_transceiver(t)) << "another user may still wear one";
+  // Every transceiver of the rig.
+  uint32_t id = 3000000;
+  for (uint32_t u = 3; rig.transceivers().size() < limits::kMaxTransceivers; ++u) {
+    t.user = u;
+    for (uint32_t k = 0; k < limits::kMaxTransceiversPerUser && rig.transceivers().size() < limits::kMaxTransceivers; ++k) {
+      t.id = id++;
+      ASSERT_TRUE(rig.add_transceiver(t));
+    }
+  }
+  TransceiverDesc env;
+  env.id = id;
+  s = rig.add_transceiver(env);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(s.message().find("at most 65536 (limits::kMaxTransceivers)"), std::string::npos) << s.message();
+  EXPECT_EQ(rig.transceivers().size(), limits::kMaxTransceivers);
+}
+
+TEST(Rig, RigFilesBeyondTheLimitsAreRefused) {
+  // 4097 users in a file: refused at the user past the limit, located.
+  std::string text = "{\"users\": [";
+  for (uint32_t u = 1; u <= limits::kMaxUsers + 1; ++u) {
+    text += (u > 1 ? ", " : "") + std::string("{\"id\": ") + std::to_string(u) + ", \"transceivers\": [{\"id\": " +
+            std::to_string(100000 + u) + "}]}";
+  }
+  text += "], \"environment\": [{\"id\": 1, \"position\": [0, 0, 0]}]}";
+  Rig rig;
+  Status s = parse_rig_json(text, "many.json", &rig);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(s.message().find("many.json: users[4096]"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("limits::kMaxUsers"), std::string::npos) << s.message();
+  // 257 transceivers on one user.
+  text = "{\"users\": [{\"id\": 1, \"transceivers\": [";
+  for (uint32_t k = 0; k <= limits::kMaxTransceiversPerUser; ++k) text += (k ? ", " : "") + std::string("{\"id\": ") + std::to_string(10 + k) + "}";
+  text += "]}]}";
+  s = parse_rig_json(text, "worn.json", &rig);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(s.message().find("worn.json: users[0].transceivers[256]"), std::string::npos) << s.message();
+  // A file over kMaxRigFileBytes is refused before it is read (a sparse file: no disk used).
+  const std::string path = ::testing::TempDir() + "rig_too_large.json";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "{}";
+  }
+  ASSERT_EQ(truncate(path.c_str(), static_cast<off_t>(limits::kMaxRigFileBytes) + 1), 0);
+  s = load_rig_json(path, &rig);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
+  EXPECT_NE(s.message().find(path + ": the file has 67108865 bytes, at most 67108864 (limits::kMaxRigFileBytes)"),
+            std::string::npos) << s.message();
+  std::remove(path.c_str());
 }
 
 }  // namespace

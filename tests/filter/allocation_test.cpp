@@ -16,16 +16,19 @@ namespace {
 // its own step (the queue is partitioned, then sorted).
 enum class Stamps { kFrameTime, kSpreadGrouped, kSpreadEach };
 
-class NoAllocation : public ::testing::TestWithParam<std::tuple<Method, Structure, uint32_t, Stamps>> {};
+// The last parameter: reference workspaces (0: the default; 1: fewer than the references, so
+// that they are marginalised in batches).
+class NoAllocation : public ::testing::TestWithParam<std::tuple<Method, Structure, uint32_t, Stamps, uint32_t>> {};
 
 TEST_P(NoAllocation, AfterWarmUp) {
-  const auto [method, structure, threads, stamps] = GetParam();
+  const auto [method, structure, threads, stamps, workspaces] = GetParam();
   testing::Scene s = testing::make_scene(3, 13, 4);
   testing::Truth truth = testing::initial_truth(s);
   TrackerConfig c;
   c.method = method;
   c.structure = structure;
   c.threads = threads;
+  c.reference_workspaces = workspaces;
   c.process_noise_q = 1.0;
   c.max_reference_users = 1;  // ms-comocap chooses its reference users (3 users here)
   c.group_window = stamps == Stamps::kSpreadGrouped ? 0.01 : 0.0;
@@ -71,17 +74,19 @@ TEST_P(NoAllocation, AfterWarmUp) {
 
 INSTANTIATE_TEST_SUITE_P(
     Methods, NoAllocation,
-    ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate, 0u, Stamps::kFrameTime),
-                      std::make_tuple(Method::Comocap, Structure::Aggregate, 0u, Stamps::kFrameTime),
-                      std::make_tuple(Method::MsComocap, Structure::Aggregate, 0u, Stamps::kFrameTime),
-                      std::make_tuple(Method::Comocap, Structure::Decoupled, 0u, Stamps::kFrameTime),
-                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kFrameTime),
-                      std::make_tuple(Method::EnvOnly, Structure::Decoupled, 0u, Stamps::kFrameTime),
-                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kFrameTime),
-                      std::make_tuple(Method::Joint, Structure::Aggregate, 0u, Stamps::kSpreadEach),
-                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kSpreadGrouped),
-                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kSpreadEach),
-                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kSpreadGrouped)));
+    ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate, 0u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Aggregate, 0u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::MsComocap, Structure::Aggregate, 0u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 0u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::EnvOnly, Structure::Decoupled, 0u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kFrameTime, 0u),
+                      std::make_tuple(Method::Joint, Structure::Aggregate, 0u, Stamps::kSpreadEach, 0u),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kSpreadGrouped, 0u),
+                      std::make_tuple(Method::MsComocap, Structure::Decoupled, 0u, Stamps::kSpreadEach, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kSpreadGrouped, 0u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 0u, Stamps::kSpreadGrouped, 1u),
+                      std::make_tuple(Method::Comocap, Structure::Decoupled, 2u, Stamps::kFrameTime, 1u)));
 
 }  // namespace
 }  // namespace comocap::filter

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -261,6 +262,111 @@ TEST(TrackerMemory, BeyondTheByteBudgetIsRefusedAtOnce) {
   const Status s = Tracker::create(big_rig(2, 3, 4), c, &t);
   EXPECT_EQ(s.code(), COMOCAP_ERROR_OUT_OF_MEMORY) << s.message();
   EXPECT_NE(s.message().find("MiB"), std::string::npos) << s.message();
+}
+
+
+TEST(TrackerMemory, ReferenceBatchesGiveIdenticalResults) {
+  // Past its reference workspaces a user's references are marginalised in batches, their ranges
+  // linearised again: bitwise the same as with a workspace for every reference, for comocap and
+  // for ms-comocap taking every user, on one thread and on three.
+  const Rig rig = big_rig(7, 3, 4);
+  std::vector<uint32_t> bodies, anchors;
+  std::vector<Vec3> anchor_pos;
+  for (const auto& d : rig.transceivers()) {
+    if (d.is_environment()) {
+      anchors.push_back(d.id);
+      anchor_pos.push_back(d.position);
+    } else {
+      bodies.push_back(d.id);
+    }
+  }
+  auto truth = [](size_t i, double t) {
+    return Vec3(0.5 * static_cast<double>(i % 7) + 0.1 * t, 0.3 + 0.2 * static_cast<double>(i % 3), 0.4 * std::sin(static_cast<double>(i) + t));
+  };
+  for (Method method : {Method::Comocap, Method::MsComocap}) {
+    for (bool spread : {false, true}) {
+      std::unique_ptr<Tracker> t[3];
+      for (int k = 0; k < 3; ++k) {
+        TrackerConfig c = config_for(method);
+        c.max_reference_users = 0;
+        c.gate_chi2 = 0.0;
+        c.group_window = spread ? 0.01 : 0.0;
+        c.reference_workspaces = k == 0 ? 0 : (k == 1 ? 1 : 2);
+        c.threads = k == 2 ? 3 : 0;
+        ASSERT_TRUE(Tracker::create(rig, c, &t[k]));
+        for (size_t i = 0; i < bodies.size(); ++i) {
+          ASSERT_TRUE(t[k]->set_initial_state(bodies[i], truth(i, 0.0) + Vec3(0.01, -0.01, 0.0), Vec3::Zero(), 0.05, 0.2));
+        }
+      }
+      for (int f = 1; f <= 20; ++f) {
+        const double time = 0.01 * f;
+        for (size_t i = 0; i < bodies.size(); ++i) {
+          const double ti = spread ? time - 1e-4 * static_cast<double>(i % 50) : time;
+          for (size_t e = 0; e < anchors.size(); ++e) {
+            const RangeMeasurement m{ti, bodies[i], anchors[e], (truth(i, time) - anchor_pos[e]).norm(), 0.002, 0};
+            for (auto& tr : t) ASSERT_TRUE(tr->push_range(m));
+          }
+          for (size_t j = i + 1; j < bodies.size(); ++j) {
+            const RangeMeasurement m{ti, bodies[i], bodies[j], (truth(i, time) - truth(j, time)).norm(), 0.002, 0};
+            for (auto& tr : t) ASSERT_TRUE(tr->push_range(m));
+          }
+        }
+        for (auto& tr : t) ASSERT_TRUE(tr->advance(time));
+      }
+      for (int k = 1; k < 3; ++k) {
+        EXPECT_EQ(t[0]->state(), t[k]->state()) << method_name(method) << " workspaces " << k;
+        EXPECT_EQ(t[0]->covariance(), t[k]->covariance()) << method_name(method) << " workspaces " << k;
+        EXPECT_EQ(t[0]->diagnostics().nis_sum, t[k]->diagnostics().nis_sum);
+      }
+      EXPECT_GT(t[0]->diagnostics().total_used, 0u);
+    }
+  }
+}
+
+TEST(TrackerMemory, InitialisationPastItsRangesKeepsTheLowestNodes) {
+  // A transceiver that hears more known transceivers than the initialisation keeps
+  // (limits::kInitialisationRanges) is initialised from the lowest rig indices, as
+  // multilateration takes them. The ranges to the others are 1 m wrong here: kept instead of the
+  // lowest, they would spoil the start; in the update they are gated. So hearing them all gives
+  // exactly the estimate of hearing only the lowest.
+  const int keep = static_cast<int>(limits::kInitialisationRanges);
+  const int anchors = keep + 36;
+  Rig rig;
+  ASSERT_TRUE(rig.add_user({1, ""}));
+  TransceiverDesc body;
+  body.id = 1;
+  body.user = 1;
+  ASSERT_TRUE(rig.add_transceiver(body));
+  std::vector<Vec3> pos;
+  for (int e = 0; e < anchors; ++e) {
+    TransceiverDesc t;
+    t.id = static_cast<uint32_t>(100 + e);
+    t.position = Vec3(3.0 * std::cos(0.7 * e), 0.2 + 0.05 * e, 3.0 * std::sin(0.7 * e));
+    pos.push_back(t.position);
+    ASSERT_TRUE(rig.add_transceiver(t));
+  }
+  const Vec3 p(0.3, 1.1, -0.2);
+  std::unique_ptr<Tracker> all, lowest;
+  ASSERT_TRUE(Tracker::create(rig, config_for(Method::Comocap), &all));
+  ASSERT_TRUE(Tracker::create(rig, config_for(Method::Comocap), &lowest));
+  // Highest indices first, so that the list fills with the ones to be dropped.
+  for (int e = anchors - 1; e >= 0; --e) {
+    const double r = (p - pos[static_cast<size_t>(e)]).norm() + 1e-3 * std::sin(3.0 * e) + (e < keep ? 0.0 : 1.0);
+    ASSERT_TRUE(all->push_range({0.0, 1, static_cast<uint32_t>(100 + e), r, 0.002, 0}));
+    if (e < keep) {
+      ASSERT_TRUE(lowest->push_range({0.0, 1, static_cast<uint32_t>(100 + e), r, 0.002, 0}));
+    }
+  }
+  ASSERT_TRUE(all->advance(0.0));
+  ASSERT_TRUE(lowest->advance(0.0));
+  EXPECT_EQ(all->diagnostics().gated, 36u);
+  TransceiverEstimate a, b;
+  ASSERT_TRUE(all->estimate(1, &a));
+  ASSERT_TRUE(lowest->estimate(1, &b));
+  ASSERT_TRUE(a.initialised);
+  EXPECT_LT((a.position - p).norm(), 0.01);
+  EXPECT_EQ(a.position, b.position);
+  EXPECT_EQ(a.covariance, b.covariance);
 }
 
 }  // namespace

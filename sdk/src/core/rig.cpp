@@ -1,5 +1,7 @@
 #include "core/rig.hpp"
 
+#include "core/limits.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,8 +16,14 @@ Status Rig::add_user(UserDesc user) {
   if (user_by_id_.count(user.id)) {
     return {COMOCAP_ERROR_DUPLICATE_ID, "user id " + std::to_string(user.id) + " already exists"};
   }
+  if (users_.size() >= limits::kMaxUsers) {
+    return {COMOCAP_ERROR_RIG_INVALID, "user " + std::to_string(user.id) + ": the rig has " +
+                                           std::to_string(users_.size()) + " users already, at most " +
+                                           std::to_string(limits::kMaxUsers) + " (limits::kMaxUsers)"};
+  }
   user_by_id_[user.id] = static_cast<int>(users_.size());
   users_.push_back(std::move(user));
+  user_transceivers_.push_back(0);
   return Status::ok();
 }
 
@@ -36,6 +44,21 @@ Status Rig::add_transceiver(TransceiverDesc t) {
     return {COMOCAP_ERROR_SIGMA_INVALID, "transceiver " + std::to_string(t.id) +
                                              " position sigma must lie in [0, 10] m"};
   }
+  if (transceivers_.size() >= limits::kMaxTransceivers) {
+    return {COMOCAP_ERROR_RIG_INVALID, "transceiver " + std::to_string(t.id) + ": the rig has " +
+                                           std::to_string(transceivers_.size()) + " transceivers already, at most " +
+                                           std::to_string(limits::kMaxTransceivers) + " (limits::kMaxTransceivers)"};
+  }
+  if (!t.is_environment()) {
+    uint32_t& worn = user_transceivers_[static_cast<size_t>(user_by_id_[t.user])];
+    if (worn >= limits::kMaxTransceiversPerUser) {
+      return {COMOCAP_ERROR_RIG_INVALID, "transceiver " + std::to_string(t.id) + ": user " + std::to_string(t.user) +
+                                             " wears " + std::to_string(worn) + " transceivers already, at most " +
+                                             std::to_string(limits::kMaxTransceiversPerUser) +
+                                             " per user (limits::kMaxTransceiversPerUser)"};
+    }
+    ++worn;
+  }
   transceiver_by_id_[t.id] = static_cast<int>(transceivers_.size());
   transceivers_.push_back(std::move(t));
   return Status::ok();
@@ -47,12 +70,10 @@ Status Rig::validate() const {
     return {COMOCAP_ERROR_NO_ENVIRONMENT,
             "the rig has no environment transceiver: nothing ties the users to the room"};
   }
-  for (const auto& u : users_) {
-    bool any = false;
-    for (const auto& t : transceivers_) any = any || t.user == u.id;
-    if (!any) {
+  for (size_t u = 0; u < users_.size(); ++u) {
+    if (user_transceivers_[u] == 0) {
       return {COMOCAP_ERROR_RIG_INVALID,
-              "user " + std::to_string(u.id) + " wears no transceiver"};
+              "user " + std::to_string(users_[u].id) + " wears no transceiver"};
     }
   }
   return Status::ok();
@@ -157,8 +178,14 @@ Status parse_rig_json(const std::string& text, const std::string& origin, Rig* r
 }
 
 Status load_rig_json(const std::string& path, Rig* rig) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) return {COMOCAP_ERROR_FILE_IO, path + ": cannot open"};
+  const std::streamoff size = in.tellg();
+  if (size > static_cast<std::streamoff>(limits::kMaxRigFileBytes)) {
+    return {COMOCAP_ERROR_RIG_INVALID, path + ": the file has " + std::to_string(size) + " bytes, at most " +
+                                           std::to_string(limits::kMaxRigFileBytes) + " (limits::kMaxRigFileBytes)"};
+  }
+  in.seekg(0);
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_rig_json(ss.str(), path, rig);

@@ -26,6 +26,8 @@ struct TransceiverDesc {
 
 class Rig {
  public:
+  // Both refuse (COMOCAP_ERROR_RIG_INVALID) past limits::kMaxUsers users,
+  // limits::kMaxTransceiversPerUser body transceivers of one user, limits::kMaxTransceivers in all.
   Status add_user(UserDesc user);
   Status add_transceiver(TransceiverDesc transceiver);
   // Checks that the rig can be tracked: users with transceivers, at least one environment one.
@@ -44,9 +46,11 @@ class Rig {
   std::vector<TransceiverDesc> transceivers_;
   std::unordered_map<uint32_t, int> transceiver_by_id_;
   std::unordered_map<uint32_t, int> user_by_id_;
+  std::vector<uint32_t> user_transceivers_;  // body transceivers per user index
 };
 
 // Loads a rig from JSON text (see docs/rig-format.md). `origin` names the source in errors.
+// load_rig_json refuses a file over limits::kMaxRigFileBytes before reading it.
 Status parse_rig_json(const std::string& text, const std::string& origin, Rig* rig);
 Status load_rig_json(const std::string& path, Rig* rig);
 std::string rig_to_json(const Rig& rig);
