@@ -2,6 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstring>
+#include <fstream>
+
+#include "common/counting_new.hpp"
 #include "io/crc32.hpp"
 #include "io_helpers.hpp"
 
@@ -66,6 +73,99 @@ TEST(Ingest, MalformedDatagramsAreCountedAndNothingIsApplied) {
   ASSERT_EQ(per.size(), 1u);
   EXPECT_EQ(per[0].malformed, 3u);
   EXPECT_EQ(per[0].crc_failures, 1u);
+  // By reason: the five kinds above, the socket's oversized report with them.
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::None)], 0u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Truncated)], 1u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Oversized)], 2u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Magic)], 2u);  // "XMCP" and the random bytes
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Version)], 1u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Checksum)], 1u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Malformed)], 0u);
+}
+
+// The process's resident set (bytes), from /proc/self/statm.
+size_t resident_bytes() {
+  std::ifstream in("/proc/self/statm");
+  size_t size = 0, resident = 0;
+  in >> size >> resident;
+  return resident * static_cast<size_t>(::sysconf(_SC_PAGESIZE));
+}
+
+// A sink that only counts (no storage of its own).
+class CountingSink final : public RecordSink {
+ public:
+  comocap_result apply(const RangeMeasurement&) override {
+    ++applied;
+    return COMOCAP_SUCCESS;
+  }
+  comocap_result advance(double) override { return COMOCAP_SUCCESS; }
+  size_t applied = 0;
+};
+
+// The engine's buffers are in memory from creation: draining a full queue after a stall touches
+// no new pages (no page faults on the engine thread, a footprint that does not creep while running).
+TEST(Ingest, StorageIsResidentFromCreation) {
+  constexpr uint32_t kQueue = 1u << 18;  // 16 MB of queued records, as a long stall may leave
+  auto in = make_ingest({7}, 0.0, ApplyMode::Push, kQueue);
+  std::vector<RangeMeasurement> r(400);
+  std::vector<unsigned char> d;
+  const size_t before = resident_bytes();
+  uint32_t seq = 0;
+  while (in->free_space() >= r.size()) {
+    const double t = 0.01 * ++seq;
+    for (auto& m : r) m = rm(t, 100, 1000);
+    d.clear();
+    encode_ranges(7, seq, r.data(), r.size(), &d);
+    ASSERT_EQ(in->offer_datagram(d.data(), d.size()), DecodeError::None);
+  }
+  CountingSink sink;
+  EXPECT_EQ(in->drain(&sink), static_cast<size_t>(seq) * r.size());
+  const size_t after = resident_bytes();
+  EXPECT_LT(after - std::min(after, before), 2u << 20) << "draining " << seq * r.size() << " records made "
+                                                       << (after - before) / 1024 << " KB newly resident";
+}
+
+// Every kind of refused datagram, once the ingest exists, costs no allocation: the decoder builds
+// its message only for callers that ask for one (the recording reader), never on the datagram path.
+TEST(Ingest, RefusingADatagramDoesNotAllocate) {
+  auto in = make_ingest({7});
+  const auto good = datagram(7, 1, {rm(0.1, 100, 1000), rm(0.1, 100, 1001)});
+  std::vector<std::vector<unsigned char>> bad;
+  bad.emplace_back(good.begin(), good.begin() + 30);      // truncated after the header
+  bad.emplace_back(good.begin(), good.begin() + 2);       // truncated before the magic ends
+  bad.emplace_back(kMaxDatagramBytes + 10, 0);            // oversized
+  auto magic = good;
+  magic[1] = 'X';
+  bad.push_back(magic);
+  auto version = good;
+  version[4] = 9;
+  bad.push_back(version);
+  auto crc = good;
+  crc[30] ^= 0x10;
+  bad.push_back(crc);
+  auto count = good;
+  count[16] = 0xff;  // record count 255 against a payload of two records
+  const uint32_t c = crc32(count.data(), count.size() - 4);
+  std::memcpy(count.data() + count.size() - 4, &c, 4);
+  bad.push_back(count);
+  auto payload = good;
+  const uint32_t huge = 0x7fffffffu;  // payload length beyond any datagram
+  std::memcpy(payload.data() + 20, &huge, 4);
+  bad.push_back(payload);
+  const long before = g_allocations.load();
+  for (int round = 0; round < 100; ++round) {
+    for (const auto& b : bad) in->offer_datagram(b.data(), b.size());
+  }
+  const long after = g_allocations.load();
+  EXPECT_EQ(after - before, 0);
+  const IngestTotals t = in->totals();
+  EXPECT_EQ(t.all.malformed, 100u * bad.size());
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Truncated)], 200u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Oversized)], 200u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Magic)], 100u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Version)], 100u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Checksum)], 100u);
+  EXPECT_EQ(t.rejected[static_cast<size_t>(DecodeError::Malformed)], 100u);
 }
 
 TEST(Ingest, DuplicatesUnknownSendersAndLateRecordsAreDroppedAndCounted) {

@@ -136,9 +136,14 @@ Status Ingest::create(const IngestConfig& config, std::unique_ptr<Ingest>* out) 
   COMOCAP_RETURN_IF_ERROR(config.validate());
   std::unique_ptr<Ingest> in(new Ingest(config));
   in->ring_.resize(config.queue_capacity);
-  in->batch_.reserve(config.queue_capacity);
-  in->heap_.reserve(config.reorder_capacity);
-  in->open_.reserve(config.reorder_capacity);
+  // Filled once and emptied (capacity kept): every page is in memory now, so the first large drain
+  // after a stall does not fault pages in on the engine thread, and the footprint does not creep.
+  in->batch_.resize(config.queue_capacity);
+  in->batch_.clear();
+  in->heap_.resize(config.reorder_capacity);
+  in->heap_.clear();
+  in->open_.resize(config.reorder_capacity);
+  in->open_.clear();
   in->open_senders_ = config.senders.empty();
   const size_t n = in->open_senders_ ? config.max_senders : config.senders.size();
   in->slots_.reserve(n);
@@ -175,6 +180,7 @@ DecodeError Ingest::offer_datagram(const void* data, size_t size, int64_t arriva
   PacketView view;
   const DecodeError e = decode_packet(data, size, kMaxDatagramBytes, true, &view);
   if (e != DecodeError::None) {
+    rejected_[static_cast<size_t>(e)].fetch_add(1, std::memory_order_relaxed);
     // Attribute to a sender only when the header's sender field names a known one.
     Slot* slot = nullptr;
     if (size >= 12 && e != DecodeError::Magic && e != DecodeError::Oversized) {
@@ -250,6 +256,7 @@ Ingest::Offer Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int6
 
 void Ingest::offer_oversized() {
   datagrams_.fetch_add(1, std::memory_order_relaxed);
+  rejected_[static_cast<size_t>(DecodeError::Oversized)].fetch_add(1, std::memory_order_relaxed);
   unattributed_malformed_.fetch_add(1, std::memory_order_relaxed);
 }
 
@@ -433,6 +440,7 @@ IngestTotals Ingest::totals() const {
   t.all.malformed += t.unattributed_malformed;
   t.reorder_overflows = reorder_overflows_.load(std::memory_order_relaxed);
   t.other_packets = other_packets_.load(std::memory_order_relaxed);
+  for (size_t i = 0; i < kDecodeErrorCount; ++i) t.rejected[i] = rejected_[i].load(std::memory_order_relaxed);
   return t;
 }
 

@@ -58,6 +58,8 @@ struct IngestTotals {
   uint64_t unattributed_malformed = 0;  // malformed datagrams whose sender field is not a known sender
   uint64_t reorder_overflows = 0;  // records released early because the reorder buffer was full
   uint64_t other_packets = 0;      // valid rig / clock / truth packets (not measurements)
+  // Refused datagrams by reason, indexed by DecodeError ([None] stays 0); they sum to all.malformed.
+  uint64_t rejected[kDecodeErrorCount] = {};
 };
 
 // Where released records go. The filter adapter is TrackerSink; benchmarks count.
@@ -171,6 +173,7 @@ class Ingest {
   bool open_senders_ = false;
   std::atomic<uint64_t> datagrams_{0}, unknown_sender_{0}, unattributed_malformed_{0},
       other_packets_{0}, reorder_overflows_{0};
+  std::atomic<uint64_t> rejected_[kDecodeErrorCount] = {};
   mutable std::mutex clock_mutex_;
   bool have_clock_ = false;
   uint32_t clock_sender_ = 0;

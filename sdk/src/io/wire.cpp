@@ -51,8 +51,11 @@ unsigned char* grow(std::vector<unsigned char>* out, size_t payload) {
   return out->data() + at;
 }
 
-DecodeError fail(DecodeError e, std::string* detail, const std::string& what) {
-  if (detail) *detail = what;
+// The message is built only when the caller asked for it: the datagram path passes no detail,
+// so refusing a datagram does not allocate.
+template <typename Message>
+DecodeError fail(DecodeError e, std::string* detail, Message&& what) {
+  if (detail) *detail = what();
   return e;
 }
 
@@ -88,20 +91,28 @@ DecodeError decode_packet(const void* data, size_t size, size_t limit, bool exac
                           std::string* detail) {
   const auto* p = static_cast<const unsigned char*>(data);
   if (exact && size > limit) {
-    return fail(DecodeError::Oversized, detail,
-                std::to_string(size) + " bytes, more than the limit of " + std::to_string(limit));
+    return fail(DecodeError::Oversized, detail, [&] {
+      return std::string(std::to_string(size) + " bytes, more than the limit of " + std::to_string(limit));
+    });
   }
-  if (size < 4) return fail(DecodeError::Truncated, detail, "only " + std::to_string(size) + " bytes, no magic");
-  if (load<uint32_t>(p) != kMagic) return fail(DecodeError::Magic, detail, "byte 0: magic is not \"CMCP\"");
-  if (size < 6) return fail(DecodeError::Truncated, detail, "only " + std::to_string(size) + " bytes, no version");
+  if (size < 4)
+    return fail(DecodeError::Truncated, detail,
+                [&] { return std::string("only " + std::to_string(size) + " bytes, no magic"); });
+  if (load<uint32_t>(p) != kMagic)
+    return fail(DecodeError::Magic, detail, [&] { return std::string("byte 0: magic is not \"CMCP\""); });
+  if (size < 6)
+    return fail(DecodeError::Truncated, detail,
+                [&] { return std::string("only " + std::to_string(size) + " bytes, no version"); });
   const uint16_t version = load<uint16_t>(p + 4);
   if (version != kFormatVersion) {
-    return fail(DecodeError::Version, detail,
-                "byte 4: format version " + std::to_string(version) + ", this library reads " +
-                    std::to_string(kFormatVersion));
+    return fail(DecodeError::Version, detail, [&] {
+      return std::string("byte 4: format version " + std::to_string(version) + ", this library reads " +
+                         std::to_string(kFormatVersion));
+    });
   }
   if (size < kHeaderBytes) {
-    return fail(DecodeError::Truncated, detail, "only " + std::to_string(size) + " bytes, the header has 24");
+    return fail(DecodeError::Truncated, detail,
+                [&] { return std::string("only " + std::to_string(size) + " bytes, the header has 24"); });
   }
   PacketHeader h;
   h.magic = kMagic;
@@ -112,23 +123,27 @@ DecodeError decode_packet(const void* data, size_t size, size_t limit, bool exac
   h.record_count = load<uint32_t>(p + 16);
   h.payload_bytes = load<uint32_t>(p + 20);
   if (static_cast<size_t>(h.payload_bytes) > limit - kPacketOverhead) {
-    return fail(DecodeError::Oversized, detail,
-                "byte 20: payload of " + std::to_string(h.payload_bytes) + " bytes exceeds the limit");
+    return fail(DecodeError::Oversized, detail, [&] {
+      return std::string("byte 20: payload of " + std::to_string(h.payload_bytes) + " bytes exceeds the limit");
+    });
   }
   const size_t packet_bytes = kPacketOverhead + h.payload_bytes;
   if (size < packet_bytes) {
-    return fail(DecodeError::Truncated, detail,
-                std::to_string(size) + " bytes, the header declares " + std::to_string(packet_bytes));
+    return fail(DecodeError::Truncated, detail, [&] {
+      return std::string(std::to_string(size) + " bytes, the header declares " + std::to_string(packet_bytes));
+    });
   }
   if (exact && size != packet_bytes) {
-    return fail(DecodeError::Malformed, detail,
-                std::to_string(size - packet_bytes) + " bytes after the CRC at byte " +
-                    std::to_string(packet_bytes));
+    return fail(DecodeError::Malformed, detail, [&] {
+      return std::string(std::to_string(size - packet_bytes) + " bytes after the CRC at byte " +
+                         std::to_string(packet_bytes));
+    });
   }
   const uint32_t want = load<uint32_t>(p + kHeaderBytes + h.payload_bytes);
   if (crc32(p, kHeaderBytes + h.payload_bytes) != want) {
-    return fail(DecodeError::Checksum, detail,
-                "byte " + std::to_string(kHeaderBytes + h.payload_bytes) + ": CRC-32 mismatch");
+    return fail(DecodeError::Checksum, detail, [&] {
+      return std::string("byte " + std::to_string(kHeaderBytes + h.payload_bytes) + ": CRC-32 mismatch");
+    });
   }
   const unsigned char* payload = p + kHeaderBytes;
   auto count_must_be = [&](size_t record_bytes) {
@@ -137,54 +152,66 @@ DecodeError decode_packet(const void* data, size_t size, size_t limit, bool exac
   switch (kind) {
     case static_cast<uint16_t>(PacketKind::Measurements):
       if (!count_must_be(kRangeRecordBytes)) {
-        return fail(DecodeError::Malformed, detail, "byte 16: record count does not match the payload length");
+        return fail(DecodeError::Malformed, detail,
+                    [&] { return std::string("byte 16: record count does not match the payload length"); });
       }
       for (size_t i = 0; i < h.record_count; ++i) {
         const unsigned char* r = payload + i * kRangeRecordBytes;
         const size_t at = kHeaderBytes + i * kRangeRecordBytes;
         if (!std::isfinite(load<double>(r)) || !std::isfinite(load<double>(r + 8)) ||
             !std::isfinite(load<double>(r + 16))) {
-          return fail(DecodeError::Malformed, detail, "byte " + std::to_string(at) + ": record " +
-                                                          std::to_string(i) + " has a non-finite value");
+          return fail(DecodeError::Malformed, detail, [&] {
+            return std::string("byte " + std::to_string(at) + ": record " + std::to_string(i) +
+                               " has a non-finite value");
+          });
         }
         if ((load<uint32_t>(r + 32) & ~kKnownRangeFlags) != 0 || load<uint32_t>(r + 36) != 0) {
-          return fail(DecodeError::Malformed, detail, "byte " + std::to_string(at + 32) + ": record " +
-                                                          std::to_string(i) + " has unknown flags or reserved bits");
+          return fail(DecodeError::Malformed, detail, [&] {
+            return std::string("byte " + std::to_string(at + 32) + ": record " + std::to_string(i) +
+                               " has unknown flags or reserved bits");
+          });
         }
       }
       break;
     case static_cast<uint16_t>(PacketKind::Truth):
       if (!count_must_be(kTruthRecordBytes)) {
-        return fail(DecodeError::Malformed, detail, "byte 16: record count does not match the payload length");
+        return fail(DecodeError::Malformed, detail,
+                    [&] { return std::string("byte 16: record count does not match the payload length"); });
       }
       for (size_t i = 0; i < h.record_count; ++i) {
         const unsigned char* r = payload + i * kTruthRecordBytes;
         if (!std::isfinite(load<double>(r)) || !std::isfinite(load<double>(r + 16)) ||
             !std::isfinite(load<double>(r + 24)) || !std::isfinite(load<double>(r + 32)) ||
             load<uint32_t>(r + 12) != 0) {
-          return fail(DecodeError::Malformed, detail, "byte " + std::to_string(kHeaderBytes + i * kTruthRecordBytes) +
-                                                          ": truth record " + std::to_string(i) + " is invalid");
+          return fail(DecodeError::Malformed, detail, [&] {
+            return std::string("byte " + std::to_string(kHeaderBytes + i * kTruthRecordBytes) + ": truth record " +
+                               std::to_string(i) + " is invalid");
+          });
         }
       }
       break;
     case static_cast<uint16_t>(PacketKind::Clock):
       if (h.record_count != 1 || h.payload_bytes != kClockRecordBytes) {
-        return fail(DecodeError::Malformed, detail, "byte 16: a clock packet holds exactly one 24-byte record");
+        return fail(DecodeError::Malformed, detail,
+                    [&] { return std::string("byte 16: a clock packet holds exactly one 24-byte record"); });
       }
       for (int k = 0; k < 3; ++k) {
         if (!std::isfinite(load<double>(payload + 8 * k))) {
-          return fail(DecodeError::Malformed, detail, "byte " + std::to_string(kHeaderBytes + 8 * k) + ": non-finite clock value");
+          return fail(DecodeError::Malformed, detail, [&] {
+            return std::string("byte " + std::to_string(kHeaderBytes + 8 * k) + ": non-finite clock value");
+          });
         }
       }
       break;
     case static_cast<uint16_t>(PacketKind::Rig):
-      if (h.record_count != 0 || h.payload_bytes == 0 ||
-          std::memchr(payload, 0, h.payload_bytes) != nullptr) {
-        return fail(DecodeError::Malformed, detail, "a rig packet holds JSON text: count 0, no NUL byte");
+      if (h.record_count != 0 || h.payload_bytes == 0 || std::memchr(payload, 0, h.payload_bytes) != nullptr) {
+        return fail(DecodeError::Malformed, detail,
+                    [&] { return std::string("a rig packet holds JSON text: count 0, no NUL byte"); });
       }
       break;
     default:
-      return fail(DecodeError::Malformed, detail, "byte 6: unknown packet kind " + std::to_string(kind));
+      return fail(DecodeError::Malformed, detail,
+                  [&] { return std::string("byte 6: unknown packet kind " + std::to_string(kind)); });
   }
   h.kind = static_cast<PacketKind>(kind);
   if (out) {

@@ -76,6 +76,8 @@ enum class DecodeError {
   Checksum,       // CRC mismatch
   Malformed,      // inconsistent lengths, unknown kind, non-finite values, unknown flags, ...
 };
+// The number of DecodeError values (None included), for tables indexed by the error.
+inline constexpr size_t kDecodeErrorCount = static_cast<size_t>(DecodeError::Malformed) + 1;
 const char* decode_error_name(DecodeError e);
 comocap_result decode_error_code(DecodeError e);
 
