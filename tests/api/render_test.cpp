@@ -3,9 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
+
+#include "common/small_stack.hpp"
 
 namespace {
 
@@ -126,6 +130,58 @@ TEST_F(Fixture, BadAvatarsAndFramesChangeNothing) {
   EXPECT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_ERROR_NOT_FINITE);
   EXPECT_EQ(comocap_renderer_present(renderer), COMOCAP_ERROR_CALL_ORDER);
   EXPECT_EQ(comocap_renderer_draw(nullptr, &fi), COMOCAP_ERROR_HANDLE_INVALID);
+}
+
+// Every render call in normal use on a 256 KB thread stack (tests/common/small_stack.hpp): the
+// context is made, every shipped avatar is added and the frame drawn with overlays on that one
+// thread, which owns the renderer.
+TEST(RenderSmallStack, DrawsEveryShippedAvatarOnA256KbStack) {
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(COMOCAP_SAMPLE_DATA_DIR) + "/avatars")) {
+    const std::string ext = e.path().extension().string();
+    if (ext == ".glb" || ext == ".vrm") files.push_back(e.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 4u);
+  size_t drawn = 0;
+  const comocap::testing::StackUse u = comocap::testing::run_on_small_stack(
+      "render: OSMesa context, add every shipped avatar, draw with overlays, read pixels, PNG", [&] {
+        std::vector<comocap_avatar> avatars;
+        comocap_renderer r = nullptr;
+        char err[512] = {0};
+        comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+        ci.width = 160, ci.height = 120;
+        ASSERT_EQ(comocap_renderer_create(&ci, &r, err, sizeof err), COMOCAP_SUCCESS) << err;
+        for (const std::string& f : files) {
+          comocap_avatar a = nullptr;
+          ASSERT_EQ(comocap_avatar_create(&a), COMOCAP_SUCCESS);
+          avatars.push_back(a);
+          comocap_avatar_load_info li = COMOCAP_AVATAR_LOAD_INFO_INIT;
+          li.path = f.c_str();
+          ASSERT_EQ(comocap_avatar_load(a, &li), COMOCAP_SUCCESS) << f << ": " << comocap_avatar_last_error(a);
+          comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
+          ai.avatar = a, ai.path = f.c_str();
+          uint32_t index = 0;
+          ASSERT_EQ(comocap_renderer_add_avatar(r, &ai, &index), COMOCAP_SUCCESS) << f << ": " << comocap_renderer_last_error(r);
+        }
+        comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
+        comocap_render_marker m = {{0.3f, 1.0f, 0.2f}, {0}, 0u, 0};
+        comocap_render_link link = {{0, 1, 0}, {0.3f, 1.0f, 0.2f}, 0u};
+        fi.markers = &m, fi.marker_count = 1;
+        fi.links = &link, fi.link_count = 1;
+        ASSERT_EQ(comocap_renderer_draw(r, &fi), COMOCAP_SUCCESS) << comocap_renderer_last_error(r);
+        uint32_t size = 0;
+        ASSERT_EQ(comocap_renderer_read_pixels(r, 0, &size, nullptr), COMOCAP_SUCCESS);
+        std::vector<uint8_t> px(size);
+        ASSERT_EQ(comocap_renderer_read_pixels(r, size, &size, px.data()), COMOCAP_SUCCESS);
+        drawn = non_background(px);
+        const std::string png = std::string(COMOCAP_BINARY_DIR) + "/render_small_stack_test.png";
+        EXPECT_EQ(comocap_render_write_png(png.c_str(), 160, 120, px.data(), err, sizeof err), COMOCAP_SUCCESS) << err;
+        comocap_renderer_destroy(r);
+        for (comocap_avatar a : avatars) comocap_avatar_destroy(a);
+      });
+  EXPECT_TRUE(u.ran);
+  EXPECT_GT(drawn, 160u * 120u / 50);
 }
 
 }  // namespace
