@@ -65,11 +65,11 @@ TEST(SmallStack, MeasuresWhatAStepUses) {
 
 TEST(SmallStackDeathTest, AnOverflowNamesTheStep) {
   GTEST_FLAG_SET(death_test_style, "threadsafe");
-  EXPECT_DEATH(run_on_small_stack("a 1 MB local array", [] {
-                 volatile unsigned char buf[1024 * 1024];
+  EXPECT_DEATH(run_on_small_stack("a 4 x stack local array", [] {
+                 volatile unsigned char buf[4 * kSmallStack];
                  for (size_t i = 0; i < sizeof buf; i += 512) buf[sizeof buf - 1 - i] = 1;
                }),
-               "stack overflow .*a 1 MB local array");
+               "stack overflow .*a 4 x stack local array");
 }
 
 TEST(SmallStack, EveryShippedAvatarLoadsAndAnswersQueries) {

@@ -18,7 +18,20 @@
 
 namespace comocap::testing {
 
-inline constexpr size_t kSmallStack = 256 * 1024;
+// Under AddressSanitizer every frame carries redzones (several times the stack of the plain build),
+// so the instrumented build (make sanitize) runs the same steps on 4 x 256 KB; the 256 KB figure is
+// the uninstrumented build's.
+#if defined(__SANITIZE_ADDRESS__)
+#define COMOCAP_SMALL_STACK_SCALE 4
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define COMOCAP_SMALL_STACK_SCALE 4
+#endif
+#endif
+#ifndef COMOCAP_SMALL_STACK_SCALE
+#define COMOCAP_SMALL_STACK_SCALE 1
+#endif
+inline constexpr size_t kSmallStack = 256 * 1024 * COMOCAP_SMALL_STACK_SCALE;
 
 struct StackUse {
   bool ran = false;
@@ -54,8 +67,15 @@ inline void on_fault(int sig, siginfo_t*, void*) {
   ::raise(sig);
 }
 
-__attribute__((noinline)) inline void paint(unsigned char* from, unsigned char* to) {
+// Both walk stack memory below the live frames, which the sanitizer's bookkeeping may mark.
+__attribute__((noinline, no_sanitize_address)) inline void paint(unsigned char* from, unsigned char* to) {
   for (volatile unsigned char* p = from; p < to; ++p) *p = kPaint;
+}
+__attribute__((noinline, no_sanitize_address)) inline const unsigned char* deepest_written(const unsigned char* from,
+                                                                                        const unsigned char* to) {
+  const volatile unsigned char* p = from;
+  while (p < to && *p == kPaint) ++p;
+  return const_cast<const unsigned char*>(p);
 }
 
 inline void* entry(void* arg) {
@@ -84,8 +104,7 @@ inline void* entry(void* arg) {
   current_step() = job.what;
   job.fn();
   current_step() = "";
-  const unsigned char* deepest = lo;
-  while (deepest < top - kMargin && *deepest == kPaint) ++deepest;
+  const unsigned char* deepest = deepest_written(lo, top - kMargin);
   job.use.ran = true;
   job.use.used = static_cast<size_t>(top - deepest);
   job.use.size = static_cast<size_t>(top - lo);
