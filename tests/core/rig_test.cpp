@@ -154,5 +154,17 @@ TEST(Rig, RigFilesBeyondTheLimitsAreRefused) {
   std::remove(path.c_str());
 }
 
+// A rig file nesting 200,000 levels deep (in an unknown member, where nothing reads it) is refused
+// before nlohmann-json builds a value whose copies and comparisons would recurse that deep.
+TEST(Rig, DeeplyNestedFilesAreRefusedBeforeParsing) {
+  std::string text = "{\"extra\": " + std::string(200000, '[') + std::string(200000, ']') +
+                     ", \"users\": [], \"environment\": []}";
+  Rig rig;
+  const Status s = parse_rig_json(text, "deep.json", &rig);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE);
+  EXPECT_NE(s.message().find("deep.json: byte offset 73: the JSON nests deeper than 64"), std::string::npos)
+      << s.message();
+}
+
 }  // namespace
 }  // namespace comocap

@@ -87,7 +87,10 @@ int run_replay(const std::string& path, const std::string& json_path, bool realt
   const io::IngestTotals t = source->ingest().totals();
   // A fingerprint of the final estimate: equal fingerprints mean bit-identical replays.
   uint32_t crc = io::crc32(tracker->state().data(), sizeof(double) * static_cast<size_t>(tracker->state().size()));
-  crc = io::crc32(tracker->covariance().data(), sizeof(double) * static_cast<size_t>(tracker->covariance().size()), crc);
+  // Over the covariance blocks the filter keeps (never a dense 6N x 6N copy of a large rig).
+  tracker->for_each_covariance_block([&crc](Eigen::Index, const Eigen::MatrixXd& block) {
+    crc = io::crc32(block.data(), sizeof(double) * static_cast<size_t>(block.size()), crc);
+  });
   nlohmann::json doc;
   doc["recording"] = path;
   doc["bytes"] = rec.bytes;

@@ -133,8 +133,10 @@ int run_track(const TrackOptions& o) {
     doc["tracker_time"] = tracker->time();
     // The same fingerprint `comocap replay` prints: equal values mean bit-identical estimates.
     uint32_t crc = io::crc32(tracker->state().data(), sizeof(double) * static_cast<size_t>(tracker->state().size()));
-    crc = io::crc32(tracker->covariance().data(),
-                    sizeof(double) * static_cast<size_t>(tracker->covariance().size()), crc);
+    // Over the covariance blocks the filter keeps (never a dense 6N x 6N copy of a large rig).
+    tracker->for_each_covariance_block([&crc](Eigen::Index, const Eigen::MatrixXd& block) {
+      crc = io::crc32(block.data(), sizeof(double) * static_cast<size_t>(block.size()), crc);
+    });
     doc["state_crc32"] = crc;
     doc["body_transceivers_tracked"] = initialised;
     if (recorder) {

@@ -1,5 +1,6 @@
 #include "core/rig.hpp"
 
+#include "core/json_depth.hpp"
 #include "core/limits.hpp"
 
 #include <cmath>
@@ -121,6 +122,8 @@ Status located(const std::string& origin, const std::string& where, Status s) {
 }  // namespace
 
 Status parse_rig_json(const std::string& text, const std::string& origin, Rig* rig) {
+  // Nesting is checked first: copies, comparisons and dumps of a nlohmann value recurse.
+  COMOCAP_RETURN_IF_ERROR(check_json_depth(text, origin, COMOCAP_ERROR_PARSE));
   nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
   if (doc.is_discarded()) return parse_error(origin, "not valid JSON");
   if (!doc.is_object()) return parse_error(origin, "the top level must be an object");

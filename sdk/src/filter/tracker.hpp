@@ -105,6 +105,17 @@ class Tracker {
   // dense 6N x 6N matrix: small rigs only).
   const Eigen::VectorXd& state() const { return x_; }
   Eigen::MatrixXd covariance() const;
+  // The covariance as the filter keeps it, without assembling it (no allocation, any rig size):
+  // f(offset, block) with each user's block in the decoupled structure, or once with the whole
+  // dense matrix at offset 0; offsets index state().
+  template <class F>
+  void for_each_covariance_block(F&& f) const {
+    if (decoupled()) {
+      for (const auto& b : blocks_) f(b.offset, b.P);
+    } else {
+      f(Eigen::Index(0), P_);
+    }
+  }
   bool decoupled() const {
     return config_.method != Method::Joint && config_.structure == Structure::Decoupled;
   }
