@@ -10,6 +10,7 @@
 #include <iterator>
 #include <thread>
 
+#include "core/limits.hpp"
 #include "io/source.hpp"
 #include "io_helpers.hpp"
 
@@ -141,6 +142,23 @@ TEST(Recording, NotARecordingIsRefusedClearly) {
   encode_ranges(1, 0, &m, 1, &d);  // a valid packet, but no rig first
   st = parse_recording(d.data(), d.size(), "norig", &rec);
   EXPECT_EQ(st.code(), COMOCAP_ERROR_PARSE);
+}
+
+// A recording larger than kMaxRecordingFileBytes is refused by its size, before a byte is read or
+// a buffer of that size is allocated (a sparse file: no disk used).
+TEST(Recording, FilesBeyondTheLimitAreRefusedBeforeReading) {
+  const std::string path = temp_path("huge.cmrec");
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "CMRC";
+  }
+  ASSERT_EQ(truncate(path.c_str(), static_cast<off_t>(limits::kMaxRecordingFileBytes) + 1), 0);
+  Recording rec;
+  const Status st = read_recording(path, &rec);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_FILE_IO);
+  EXPECT_NE(st.message().find(path + ": the file has 1073741825 bytes, at most 1073741824 (limits::kMaxRecordingFileBytes)"),
+            std::string::npos) << st.message();
+  std::remove(path.c_str());
 }
 
 TEST(Recording, BadWriterArgumentsAreRefused) {

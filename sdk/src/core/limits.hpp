@@ -45,6 +45,12 @@ inline constexpr size_t kMaxAccessorElements = size_t(1) << 24;  // elements of 
 inline constexpr size_t kMaxBoneMapBytes = size_t(1) << 20;     // a JSON bone map
 
 
+// ---- transceiver I/O (recordings; datagram and chunk sizes are in io/wire.hpp) -----------------
+// A recording is read whole (replay, file:// sources): one that large takes about twice its size
+// in memory while it is decoded. About 12 minutes of two people at 120 Hz (429 ranges a frame).
+inline constexpr size_t kMaxRecordingFileBytes = size_t(1) << 30;
+
+
 // ---- motion files (BVH) and trajectories (CSV) -------------------------------------------------
 inline constexpr size_t kMaxMotionFileBytes = size_t(1) << 30;
 inline constexpr int kMaxBvhJoints = 4096;

@@ -1,5 +1,7 @@
 #include "io/recording.hpp"
 
+#include "core/limits.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -203,12 +205,20 @@ Status parse_recording(const unsigned char* data, size_t size, const std::string
 }
 
 Status read_recording(const std::string& path, Recording* out) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) return {COMOCAP_ERROR_FILE_IO, path + ": cannot open"};
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string bytes = ss.str();
-  return parse_recording(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), path, out);
+  const std::streamoff size = in.tellg();
+  if (size < 0) return {COMOCAP_ERROR_FILE_IO, path + ": cannot tell its size"};
+  // The size is checked before anything is allocated for it.
+  if (static_cast<uint64_t>(size) > limits::kMaxRecordingFileBytes)
+    return {COMOCAP_ERROR_FILE_IO, path + ": the file has " + std::to_string(size) + " bytes, at most " +
+                                       std::to_string(limits::kMaxRecordingFileBytes) +
+                                       " (limits::kMaxRecordingFileBytes); split long sessions into several recordings"};
+  std::vector<unsigned char> bytes(static_cast<size_t>(size));
+  in.seekg(0);
+  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size))
+    return {COMOCAP_ERROR_FILE_IO, path + ": read failed"};
+  return parse_recording(bytes.data(), bytes.size(), path, out);
 }
 
 }  // namespace comocap::io
