@@ -1,53 +1,69 @@
 #include "sim/bvh.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
+#include <string_view>
+#include <unordered_map>
+
+#include "core/limits.hpp"
+#include "sim/text_file.hpp"
 
 namespace comocap::sim {
 
 namespace {
 
-struct Token {
-  std::string text;
-  int line;
-};
+bool blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 
-// Splits one line on blanks (spaces, tabs, CR).
-void split_line(const std::string& line, int line_no, std::vector<Token>* out) {
-  size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-    size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-    if (j > i) out->push_back({line.substr(i, j - i), line_no});
-    i = j;
+// strtod/strtol need a terminated string: short tokens (every number of a real file) go through a
+// stack buffer, longer ones through a copy.
+template <typename F>
+auto with_cstr(std::string_view s, F&& f) {
+  char buf[64];
+  if (s.size() < sizeof buf) {
+    s.copy(buf, s.size());
+    buf[s.size()] = '\0';
+    return f(buf);
   }
+  const std::string copy(s);
+  return f(copy.c_str());
 }
 
-bool parse_double(const std::string& s, double* out) {
+bool parse_double(std::string_view s, double* out) {
   if (s.empty()) return false;
-  errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v)) return false;
-  *out = v;
+  return with_cstr(s, [&](const char* c) {
+    errno = 0;
+    char* end = nullptr;
+    const double v = std::strtod(c, &end);
+    if (end != c + s.size() || errno == ERANGE || !std::isfinite(v)) return false;
+    *out = v;
+    return true;
+  });
+}
+
+bool parse_int(std::string_view s, long* out) {
+  if (s.empty()) return false;
+  return with_cstr(s, [&](const char* c) {
+    errno = 0;
+    char* end = nullptr;
+    const long v = std::strtol(c, &end, 10);
+    if (end != c + s.size() || errno == ERANGE) return false;
+    *out = v;
+    return true;
+  });
+}
+
+bool all_digits(std::string_view s) {
+  if (s.empty()) return false;
+  for (char c : s) {
+    if (c < '0' || c > '9') return false;
+  }
   return true;
 }
 
-bool parse_int(const std::string& s, long* out) {
-  if (s.empty()) return false;
-  errno = 0;
-  char* end = nullptr;
-  const long v = std::strtol(s.c_str(), &end, 10);
-  if (end != s.c_str() + s.size() || errno == ERANGE) return false;
-  *out = v;
-  return true;
-}
-
-bool channel_from_name(const std::string& s, BvhChannel* out) {
+bool channel_from_name(std::string_view s, BvhChannel* out) {
   static const struct {
     const char* name;
     BvhChannel ch;
@@ -63,70 +79,198 @@ bool channel_from_name(const std::string& s, BvhChannel* out) {
   return false;
 }
 
+// Walks the text without copying it: tokens (blank-separated, any line) for the hierarchy, whole
+// lines for the motion section. Lines are numbered from 1 as std::getline would split them.
+class Scanner {
+ public:
+  explicit Scanner(std::string_view text) : text_(text) {}
+
+  struct Token {
+    std::string_view text;  // empty at the end of the text
+    int line = 0;
+    bool line_start = false;  // the first token of its line
+  };
+
+  // The next token, skipping blanks and line ends.
+  Token token() {
+    Token t;
+    bool start = pos_ == 0 || text_[pos_ - 1] == '\n';
+    for (;;) {
+      while (pos_ < text_.size() && blank(text_[pos_])) ++pos_;
+      if (pos_ < text_.size() && text_[pos_] == '\n') {
+        ++pos_;
+        ++line_;
+        start = true;
+        continue;
+      }
+      break;
+    }
+    const size_t begin = pos_;
+    while (pos_ < text_.size() && !blank(text_[pos_]) && text_[pos_] != '\n') ++pos_;
+    t.text = text_.substr(begin, pos_ - begin);
+    t.line = line_;
+    t.line_start = start;
+    return t;
+  }
+  // Skips the rest of the current line.
+  void skip_line() {
+    const size_t nl = text_.find('\n', pos_);
+    if (nl == std::string_view::npos) {
+      pos_ = text_.size();
+    } else {
+      pos_ = nl + 1;
+      ++line_;
+    }
+  }
+  // The next line (without its '\n'); false at the end of the text. `last`: no line follows.
+  bool line(std::string_view* out, int* number, bool* last) {
+    if (pos_ >= text_.size()) return false;
+    const size_t nl = text_.find('\n', pos_);
+    const size_t end = nl == std::string_view::npos ? text_.size() : nl;
+    *out = text_.substr(pos_, end - pos_);
+    *number = line_;
+    *last = end + 1 >= text_.size();
+    pos_ = nl == std::string_view::npos ? text_.size() : nl + 1;
+    ++line_;
+    return true;
+  }
+  size_t remaining() const { return text_.size() - pos_; }
+  // How many lines std::getline would give for the whole text.
+  int line_count() const {
+    size_t n = 0;
+    for (char c : text_) n += c == '\n' ? 1 : 0;
+    if (!text_.empty() && text_.back() != '\n') ++n;
+    return static_cast<int>(n);
+  }
+
+ private:
+  std::string_view text_;
+  size_t pos_ = 0;
+  int line_ = 1;
+};
+
+// The blank-separated fields of one line, counted without storing them.
+size_t count_fields(std::string_view line) {
+  size_t n = 0, i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && blank(line[i])) ++i;
+    if (i == line.size()) break;
+    ++n;
+    while (i < line.size() && !blank(line[i])) ++i;
+  }
+  return n;
+}
+// The field after position *i (advanced past it); empty at the end of the line.
+std::string_view next_field(std::string_view line, size_t* i) {
+  while (*i < line.size() && blank(line[*i])) ++*i;
+  const size_t begin = *i;
+  while (*i < line.size() && !blank(line[*i])) ++*i;
+  return line.substr(begin, *i - begin);
+}
+
+// The hierarchy, read with an explicit stack of the open joints (no recursion on the file's
+// nesting), up to the line that starts with MOTION.
 class HierarchyParser {
  public:
-  HierarchyParser(const std::vector<Token>& tokens, const std::string& origin, int last_line)
-      : tokens_(tokens), origin_(origin), last_line_(last_line) {}
+  HierarchyParser(Scanner* scanner, const std::string& origin) : in_(*scanner), origin_(origin) {}
 
   Status parse(std::vector<BvhJoint>* joints, int* channel_count) {
     COMOCAP_RETURN_IF_ERROR(expect("HIERARCHY"));
     COMOCAP_RETURN_IF_ERROR(expect("ROOT"));
-    COMOCAP_RETURN_IF_ERROR(joint_body(-1, false, joints));
-    if (pos_ < tokens_.size()) {
-      return error(COMOCAP_ERROR_PARSE, tokens_[pos_].line,
-                   "unexpected \"" + tokens_[pos_].text + "\" after the root joint (expected MOTION)");
+    struct Open {
+      int joint;
+      bool end_site;
+    };
+    std::vector<Open> open;
+    COMOCAP_RETURN_IF_ERROR(joint_body(-1, false, 0, joints));
+    open.push_back({0, false});
+    while (!open.empty()) {
+      Scanner::Token t;
+      COMOCAP_RETURN_IF_ERROR(next(&t, "\"}\""));
+      if (t.text == "}") {
+        open.pop_back();
+        continue;
+      }
+      if (open.back().end_site) return error(COMOCAP_ERROR_PARSE, t.line, "expected \"}\" to close an End Site");
+      const bool end_site = t.text == "End";
+      if (!end_site && t.text != "JOINT") {
+        return error(COMOCAP_ERROR_PARSE, t.line,
+                     "unexpected \"" + std::string(t.text) + "\" (expected JOINT, End Site or \"}\")");
+      }
+      if (joints->size() >= static_cast<size_t>(limits::kMaxBvhJoints)) {
+        return error(COMOCAP_ERROR_PARSE, t.line,
+                     "more than " + std::to_string(limits::kMaxBvhJoints) +
+                         " joints (end sites included), the limit of one hierarchy");
+      }
+      COMOCAP_RETURN_IF_ERROR(joint_body(open.back().joint, end_site, t.line, joints));
+      open.push_back({static_cast<int>(joints->size()) - 1, end_site});
+    }
+    const Scanner::Token after = in_.token();
+    if (after.text.empty()) {
+      return error(COMOCAP_ERROR_TRUNCATED, in_.line_count(), "file ends before the MOTION section");
+    }
+    if (!is_motion(after)) {
+      return error(COMOCAP_ERROR_PARSE, after.line,
+                   "unexpected \"" + std::string(after.text) + "\" after the root joint (expected MOTION)");
     }
     *channel_count = channels_;
     return Status::ok();
   }
 
  private:
+  static bool is_motion(const Scanner::Token& t) { return t.line_start && t.text == "MOTION"; }
   Status error(comocap_result code, int line, const std::string& what) const {
     return {code, origin_ + ":" + std::to_string(line) + ": " + what};
   }
-  Status truncated(const std::string& what) const {
-    return error(COMOCAP_ERROR_TRUNCATED, last_line_, "file ends " + what);
-  }
-  Status next(const Token** out, const std::string& what) {
-    if (pos_ >= tokens_.size()) return truncated("inside the hierarchy, expected " + what);
-    *out = &tokens_[pos_++];
+  // The hierarchy ends at the end of the text or at the line that starts with MOTION.
+  Status next(Scanner::Token* out, const std::string& what) {
+    const Scanner::Token t = in_.token();
+    if (t.text.empty() || is_motion(t)) {
+      return error(COMOCAP_ERROR_TRUNCATED, t.text.empty() ? in_.line_count() : t.line,
+                   "file ends inside the hierarchy, expected " + what);
+    }
+    *out = t;
     return Status::ok();
   }
-  Status expect(const std::string& word) {
-    const Token* t = nullptr;
-    COMOCAP_RETURN_IF_ERROR(next(&t, "\"" + word + "\""));
-    if (t->text != word) {
-      return error(COMOCAP_ERROR_PARSE, t->line, "expected \"" + word + "\", found \"" + t->text + "\"");
+  Status expect(const char* word) {
+    Scanner::Token t;
+    COMOCAP_RETURN_IF_ERROR(next(&t, "\"" + std::string(word) + "\""));
+    if (t.text != word) {
+      return error(COMOCAP_ERROR_PARSE, t.line,
+                   "expected \"" + std::string(word) + "\", found \"" + std::string(t.text) + "\"");
     }
     return Status::ok();
   }
   Status number(double* out) {
-    const Token* t = nullptr;
+    Scanner::Token t;
     COMOCAP_RETURN_IF_ERROR(next(&t, "a number"));
-    if (!parse_double(t->text, out)) {
-      return error(COMOCAP_ERROR_PARSE, t->line, "\"" + t->text + "\" is not a number");
+    if (!parse_double(t.text, out)) {
+      return error(COMOCAP_ERROR_PARSE, t.line, "\"" + std::string(t.text) + "\" is not a number");
     }
     return Status::ok();
   }
 
-  // After ROOT/JOINT: name { OFFSET x y z CHANNELS n ... children }. End sites: { OFFSET x y z }.
-  Status joint_body(int parent, bool end_site, std::vector<BvhJoint>* joints) {
+  // After ROOT/JOINT: name { OFFSET x y z CHANNELS n ... ; after End: Site { OFFSET x y z. The
+  // children and the closing brace are left to the caller's loop.
+  Status joint_body(int parent, bool end_site, int keyword_line, std::vector<BvhJoint>* joints) {
     BvhJoint j;
     j.parent = parent;
     j.end_site = end_site;
+    int name_line = keyword_line;
     if (end_site) {
       COMOCAP_RETURN_IF_ERROR(expect("Site"));
       j.name = (*joints)[static_cast<size_t>(parent)].name + "_end";
     } else {
-      const Token* name = nullptr;
+      Scanner::Token name;
       COMOCAP_RETURN_IF_ERROR(next(&name, "a joint name"));
-      if (name->text == "{") return error(COMOCAP_ERROR_PARSE, name->line, "a joint without a name");
-      for (const auto& other : *joints) {
-        if (other.name == name->text) {
-          return error(COMOCAP_ERROR_PARSE, name->line, "joint \"" + name->text + "\" appears twice");
-        }
+      if (name.text == "{") return error(COMOCAP_ERROR_PARSE, name.line, "a joint without a name");
+      j.name = std::string(name.text);
+      name_line = name.line;
+      const auto first = name_line_.find(j.name);
+      if (first != name_line_.end()) {
+        return error(COMOCAP_ERROR_PARSE, name.line,
+                     "joint \"" + j.name + "\" appears twice (first at line " + std::to_string(first->second) + ")");
       }
-      j.name = name->text;
     }
     COMOCAP_RETURN_IF_ERROR(expect("{"));
     COMOCAP_RETURN_IF_ERROR(expect("OFFSET"));
@@ -134,49 +278,36 @@ class HierarchyParser {
     j.channel_offset = channels_;
     if (!end_site) {
       COMOCAP_RETURN_IF_ERROR(expect("CHANNELS"));
-      const Token* count = nullptr;
+      Scanner::Token count;
       COMOCAP_RETURN_IF_ERROR(next(&count, "a channel count"));
       long n = 0;
-      if (!parse_int(count->text, &n) || n < 0 || n > 6) {
-        return error(COMOCAP_ERROR_PARSE, count->line,
-                     "channel count \"" + count->text + "\" must be an integer from 0 to 6");
+      if (!parse_int(count.text, &n) || n < 0 || n > 6) {
+        return error(COMOCAP_ERROR_PARSE, count.line,
+                     "channel count \"" + std::string(count.text) + "\" must be an integer from 0 to 6");
       }
       for (long c = 0; c < n; ++c) {
-        const Token* ch = nullptr;
+        Scanner::Token ch;
         COMOCAP_RETURN_IF_ERROR(next(&ch, "a channel name"));
         BvhChannel channel;
-        if (!channel_from_name(ch->text, &channel)) {
-          return error(COMOCAP_ERROR_PARSE, ch->line,
-                       "unknown channel \"" + ch->text + "\" in joint \"" + j.name +
+        if (!channel_from_name(ch.text, &channel)) {
+          return error(COMOCAP_ERROR_PARSE, ch.line,
+                       "unknown channel \"" + std::string(ch.text) + "\" in joint \"" + j.name +
                            "\" (expected X/Y/Z position or rotation)");
         }
         j.channels.push_back(channel);
       }
-      channels_ += static_cast<int>(n);
+      channels_ += static_cast<int>(n);  // at most 6 x kMaxBvhJoints
     }
-    const int self = static_cast<int>(joints->size());
+    // End sites' names are taken too (a later joint may not reuse one), but may repeat a name.
+    name_line_.emplace(j.name, name_line);
     joints->push_back(std::move(j));
-    for (;;) {
-      const Token* t = nullptr;
-      COMOCAP_RETURN_IF_ERROR(next(&t, "\"}\""));
-      if (t->text == "}") return Status::ok();
-      if (end_site) return error(COMOCAP_ERROR_PARSE, t->line, "expected \"}\" to close an End Site");
-      if (t->text == "JOINT") {
-        COMOCAP_RETURN_IF_ERROR(joint_body(self, false, joints));
-      } else if (t->text == "End") {
-        COMOCAP_RETURN_IF_ERROR(joint_body(self, true, joints));
-      } else {
-        return error(COMOCAP_ERROR_PARSE, t->line,
-                     "unexpected \"" + t->text + "\" (expected JOINT, End Site or \"}\")");
-      }
-    }
+    return Status::ok();
   }
 
-  const std::vector<Token>& tokens_;
+  Scanner& in_;
   const std::string& origin_;
-  int last_line_;
-  size_t pos_ = 0;
   int channels_ = 0;
+  std::unordered_map<std::string, int> name_line_;  // joint name -> line of its first use
 };
 
 }  // namespace
@@ -185,101 +316,115 @@ Status parse_bvh(const std::string& text, const std::string& origin, double unit
   if (!(unit_m > 0.0) || !std::isfinite(unit_m)) {
     return {COMOCAP_ERROR_INVALID_ARGUMENT, origin + ": unit_m must be a positive number"};
   }
-  std::vector<std::string> lines;
-  {
-    std::istringstream in(text);
-    std::string line;
-    while (std::getline(in, line)) lines.push_back(line);
+  if (text.size() > limits::kMaxMotionFileBytes) {
+    return {COMOCAP_ERROR_PARSE, origin + ": " + std::to_string(text.size()) + " bytes, more than the limit of " +
+                                     std::to_string(limits::kMaxMotionFileBytes) + " bytes"};
   }
-  const int line_count = static_cast<int>(lines.size());
   auto err = [&](comocap_result code, int line, const std::string& what) {
     return Status(code, origin + ":" + std::to_string(line) + ": " + what);
   };
-
-  // Hierarchy: every token up to the line that starts with MOTION.
-  std::vector<Token> tokens;
-  int motion_line = -1;  // 0-based
-  for (int i = 0; i < line_count; ++i) {
-    std::vector<Token> line_tokens;
-    split_line(lines[static_cast<size_t>(i)], i + 1, &line_tokens);
-    if (!line_tokens.empty() && line_tokens[0].text == "MOTION") {
-      motion_line = i;
-      break;
-    }
-    tokens.insert(tokens.end(), line_tokens.begin(), line_tokens.end());
-  }
+  Scanner in(text);
   BvhClip clip;
   clip.unit_m = unit_m;
-  HierarchyParser hierarchy(tokens, origin, motion_line >= 0 ? motion_line + 1 : line_count);
-  COMOCAP_RETURN_IF_ERROR(hierarchy.parse(&clip.joints, &clip.channel_count));
-  if (motion_line < 0) {
-    return err(COMOCAP_ERROR_TRUNCATED, line_count, "file ends before the MOTION section");
+  {
+    HierarchyParser hierarchy(&in, origin);
+    COMOCAP_RETURN_IF_ERROR(hierarchy.parse(&clip.joints, &clip.channel_count));
   }
+  in.skip_line();  // the rest of the MOTION line
 
   // Header lines: "Frames: N" and "Frame Time: t".
-  int li = motion_line + 1;
+  std::string_view line;
+  int line_no = 0;
+  bool last = false;
   auto next_nonblank = [&]() {
-    while (li < line_count) {
-      std::vector<Token> t;
-      split_line(lines[static_cast<size_t>(li)], li + 1, &t);
-      if (!t.empty()) return t;
-      ++li;
+    while (in.line(&line, &line_no, &last)) {
+      if (count_fields(line) > 0) return true;
     }
-    return std::vector<Token>();
+    return false;
   };
-  std::vector<Token> header = next_nonblank();
-  if (header.empty()) return err(COMOCAP_ERROR_TRUNCATED, line_count, "file ends before \"Frames:\"");
+  if (!next_nonblank()) return err(COMOCAP_ERROR_TRUNCATED, in.line_count(), "file ends before \"Frames:\"");
   long frames = 0;
-  if (header.size() != 2 || header[0].text != "Frames:" || !parse_int(header[1].text, &frames) ||
-      frames < 0) {
-    return err(COMOCAP_ERROR_PARSE, li + 1, "expected \"Frames: N\" with N a non-negative integer");
+  {
+    size_t i = 0;
+    const size_t n = count_fields(line);
+    const std::string_view key = next_field(line, &i), value = next_field(line, &i);
+    if (n == 2 && key == "Frames:" && all_digits(value) && (!parse_int(value, &frames) || frames > limits::kMaxBvhFrames)) {
+      const uint64_t width = static_cast<uint64_t>(clip.channel_count);
+      const uint64_t can_hold = width == 0 ? 0 : (static_cast<uint64_t>(in.remaining()) + 1) / (2 * width);
+      return err(COMOCAP_ERROR_PARSE, line_no,
+                 "Frames: " + std::string(value) + " declared, more than the limit of " +
+                     std::to_string(limits::kMaxBvhFrames) + " frames (and the rest of the file can hold at most " +
+                     std::to_string(can_hold) + ")");
+    }
+    if (n != 2 || key != "Frames:" || !parse_int(value, &frames) || frames < 0) {
+      return err(COMOCAP_ERROR_PARSE, line_no, "expected \"Frames: N\" with N a non-negative integer");
+    }
   }
-  ++li;
-  header = next_nonblank();
-  if (header.empty()) return err(COMOCAP_ERROR_TRUNCATED, line_count, "file ends before \"Frame Time:\"");
+  const int frames_line = line_no;
+  if (!next_nonblank()) return err(COMOCAP_ERROR_TRUNCATED, in.line_count(), "file ends before \"Frame Time:\"");
   double frame_time = 0.0;
-  if (header.size() != 3 || header[0].text != "Frame" || header[1].text != "Time:" ||
-      !parse_double(header[2].text, &frame_time) || !(frame_time > 0.0)) {
-    return err(COMOCAP_ERROR_PARSE, li + 1, "expected \"Frame Time: T\" with T a positive number");
+  {
+    size_t i = 0;
+    const size_t n = count_fields(line);
+    const std::string_view k1 = next_field(line, &i), k2 = next_field(line, &i), value = next_field(line, &i);
+    if (n != 3 || k1 != "Frame" || k2 != "Time:" || !parse_double(value, &frame_time) || !(frame_time > 0.0)) {
+      return err(COMOCAP_ERROR_PARSE, line_no, "expected \"Frame Time: T\" with T a positive number");
+    }
+    if (frame_time < limits::kMinBvhFrameTime || frame_time > limits::kMaxBvhFrameTime) {
+      std::ostringstream what;
+      what << "Frame Time: " << value << " s lies outside [" << limits::kMinBvhFrameTime << ", "
+           << limits::kMaxBvhFrameTime << "] s";
+      return err(COMOCAP_ERROR_PARSE, line_no, what.str());
+    }
   }
-  ++li;
 
-  const size_t width = static_cast<size_t>(clip.channel_count);
-  clip.motion.reserve(static_cast<size_t>(frames) * width);
+  // The declared size against the limits, before anything is allocated from it. The memory
+  // reserved is also held to what the rest of the file can possibly hold (each value takes at
+  // least one character and a separator, the file's last one needs none): a count the file cannot
+  // fulfil is then refused as a truncated file once its frames run out, as one cut off would be.
+  const uint64_t width = static_cast<uint64_t>(clip.channel_count);
+  const uint64_t declared = static_cast<uint64_t>(frames);  // <= kMaxBvhFrames
+  const uint64_t can_hold = width == 0 ? 0 : (static_cast<uint64_t>(in.remaining()) + 1) / (2 * width);
+  if (declared * width > limits::kMaxBvhValues) {  // both factors are bounded: no overflow
+    return err(COMOCAP_ERROR_PARSE, frames_line,
+               "Frames: " + std::to_string(frames) + " x " + std::to_string(width) + " channels = " +
+                   std::to_string(declared * width) + " values, more than the limit of " +
+                   std::to_string(limits::kMaxBvhValues) + " (the rest of the file can hold at most " +
+                   std::to_string(can_hold) + " frames)");
+  }
+  clip.motion.reserve(static_cast<size_t>(std::min(declared, can_hold) * width));
   long frame = 0;
-  std::vector<Token> values;
-  for (; li < line_count; ++li) {
-    values.clear();
-    split_line(lines[static_cast<size_t>(li)], li + 1, &values);
-    if (values.empty()) continue;
+  while (in.line(&line, &line_no, &last)) {
+    const size_t n = count_fields(line);
+    if (n == 0) continue;
     if (frame >= frames) {
-      return err(COMOCAP_ERROR_PARSE, li + 1,
+      return err(COMOCAP_ERROR_PARSE, line_no,
                  "frame count mismatch: \"Frames:\" says " + std::to_string(frames) +
                      " but there are more data lines");
     }
-    const bool last_line = li == line_count - 1;
-    if (values.size() != width) {
+    if (n != width) {
       // A short final line is a file cut off mid-frame.
-      const comocap_result code =
-          (last_line && values.size() < width) ? COMOCAP_ERROR_TRUNCATED : COMOCAP_ERROR_PARSE;
-      return err(code, li + 1,
-                 "frame " + std::to_string(frame) + " has " + std::to_string(values.size()) +
-                     " values, the hierarchy has " + std::to_string(width) + " channels");
+      const comocap_result code = (last && n < width) ? COMOCAP_ERROR_TRUNCATED : COMOCAP_ERROR_PARSE;
+      return err(code, line_no,
+                 "frame " + std::to_string(frame) + " has " + std::to_string(n) + " values, the hierarchy has " +
+                     std::to_string(width) + " channels");
     }
-    for (const Token& v : values) {
+    size_t i = 0;
+    for (size_t c = 0; c < n; ++c) {
+      const std::string_view v = next_field(line, &i);
       double x = 0.0;
-      if (!parse_double(v.text, &x)) {
-        return err(COMOCAP_ERROR_PARSE, li + 1, "\"" + v.text + "\" is not a number (frame " +
-                                                    std::to_string(frame) + ")");
+      if (!parse_double(v, &x)) {
+        return err(COMOCAP_ERROR_PARSE, line_no,
+                   "\"" + std::string(v) + "\" is not a number (frame " + std::to_string(frame) + ")");
       }
       clip.motion.push_back(x);
     }
     ++frame;
   }
   if (frame != frames) {
-    return err(COMOCAP_ERROR_TRUNCATED, line_count,
+    return err(COMOCAP_ERROR_TRUNCATED, in.line_count(),
                "file ends after " + std::to_string(frame) + " of the " + std::to_string(frames) +
-                   " frames that \"Frames:\" announces");
+                   " frames that \"Frames:\" announces at line " + std::to_string(frames_line));
   }
   clip.frames = static_cast<int>(frames);
   clip.frame_time = frame_time;
@@ -288,12 +433,9 @@ Status parse_bvh(const std::string& text, const std::string& origin, double unit
 }
 
 Status load_bvh(const std::string& path, double unit_m, BvhClip* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return {COMOCAP_ERROR_FILE_IO, path + ": cannot open"};
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return {COMOCAP_ERROR_FILE_IO, path + ": read error"};
-  return parse_bvh(ss.str(), path, unit_m, out);
+  std::string text;
+  COMOCAP_RETURN_IF_ERROR(read_text_file(path, limits::kMaxMotionFileBytes, &text));
+  return parse_bvh(text, path, unit_m, out);
 }
 
 int BvhClip::joint_index(const std::string& name) const {

@@ -4,9 +4,11 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <map>
 #include <sstream>
+
+#include "core/limits.hpp"
+#include "sim/text_file.hpp"
 
 namespace comocap::sim {
 
@@ -162,7 +164,19 @@ Status motion_from_bvh_pair(const std::string& path_a, const std::string& path_b
     return {COMOCAP_ERROR_PARSE, (a.frames < b.frames ? path_a : path_b) +
                                      ": needs at least 3 frames (frame 0 is the T-pose)"};
   }
+  // Per person: samples x (joints + points) positions, held to the limit before they are allocated.
+  for (const BvhClip* c : {&a, &b}) {
+    const uint64_t per_sample = c->joints.size() + placement.sites.size();
+    if (static_cast<uint64_t>(samples) * per_sample > limits::kMaxMotionSamples) {
+      return {COMOCAP_ERROR_PARSE, (c == &a ? path_a : path_b) + ": " + std::to_string(samples) + " frames x " +
+                                       std::to_string(per_sample) + " joints and sites = " +
+                                       std::to_string(static_cast<uint64_t>(samples) * per_sample) +
+                                       " positions, more than the limit of " +
+                                       std::to_string(limits::kMaxMotionSamples)};
+    }
+  }
   MotionSet m;
+  m.origin = path_a + ", " + path_b;
   m.users.resize(2);
   COMOCAP_RETURN_IF_ERROR(user_from_clip(a, path_a, placement, samples, &m.users[0]));
   COMOCAP_RETURN_IF_ERROR(user_from_clip(b, path_b, placement, samples, &m.users[1]));
@@ -286,6 +300,10 @@ Status parse_trajectory_csv(const std::string& text, const std::string& origin, 
     int user, point, line;
     Vec3 p;
   };
+  if (text.size() > limits::kMaxMotionFileBytes) {
+    return {COMOCAP_ERROR_PARSE, origin + ": " + std::to_string(text.size()) + " bytes, more than the limit of " +
+                                     std::to_string(limits::kMaxMotionFileBytes) + " bytes"};
+  }
   std::vector<Row> rows;
   std::vector<std::string> user_names;
   std::vector<std::vector<std::string>> point_names;
@@ -338,6 +356,9 @@ Status parse_trajectory_csv(const std::string& text, const std::string& origin, 
       p = pts.end() - 1;
     }
     r.point = static_cast<int>(p - pts.begin());
+    if (rows.size() >= limits::kMaxTrajectoryRows) {
+      return err(line_no, "more than " + std::to_string(limits::kMaxTrajectoryRows) + " samples, the limit of one file");
+    }
     rows.push_back(r);
   }
   if (rows.empty()) return err(line_no, "no samples");
@@ -347,52 +368,90 @@ Status parse_trajectory_csv(const std::string& text, const std::string& origin, 
   std::sort(times.begin(), times.end());
   times.erase(std::unique(times.begin(), times.end()), times.end());
   if (times.size() < 2) return err(rows.back().line, "needs samples at two or more times");
-  MotionSet m;
-  m.users.resize(user_names.size());
-  std::vector<std::vector<int>> seen_line(user_names.size());
-  for (size_t u = 0; u < user_names.size(); ++u) {
-    m.users[u].name = user_names[u];
-    m.users[u].points = point_names[u];
-    m.users[u].point_samples.assign(times.size() * point_names[u].size(), Vec3::Zero());
-    seen_line[u].assign(times.size() * point_names[u].size(), 0);
+  // Every point needs exactly one sample at each time. Checked on the rows sorted by (user, time,
+  // point) rather than on the grid, so that nothing larger than the rows is allocated before the
+  // file is known to fill the grid exactly.
+  std::vector<size_t> time_of(rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    time_of[i] = static_cast<size_t>(std::lower_bound(times.begin(), times.end(), rows[i].t) - times.begin());
   }
-  for (const Row& r : rows) {
-    const size_t ti = static_cast<size_t>(std::lower_bound(times.begin(), times.end(), r.t) - times.begin());
-    const size_t w = point_names[static_cast<size_t>(r.user)].size();
-    const size_t idx = ti * w + static_cast<size_t>(r.point);
-    int& seen = seen_line[static_cast<size_t>(r.user)][idx];
-    if (seen) {
-      return err(r.line, "a second sample of " + user_names[static_cast<size_t>(r.user)] + "/" +
-                             point_names[static_cast<size_t>(r.user)][static_cast<size_t>(r.point)] +
-                             " at t=" + std::to_string(r.t) + " (first at line " + std::to_string(seen) + ")");
+  std::vector<size_t> order(rows.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto key_less = [&](size_t a, size_t b) {
+    const Row &ra = rows[a], &rb = rows[b];
+    if (ra.user != rb.user) return ra.user < rb.user;
+    if (time_of[a] != time_of[b]) return time_of[a] < time_of[b];
+    return ra.point < rb.point;
+  };
+  std::stable_sort(order.begin(), order.end(), key_less);  // equal keys stay in file order
+  // The first row (in file order) that repeats an earlier row's key.
+  size_t dup = rows.size(), dup_first = 0;
+  for (size_t i = 1; i < order.size(); ++i) {
+    if (!key_less(order[i - 1], order[i]) && order[i] < dup) {
+      dup = order[i];
+      size_t f = i - 1;
+      while (f > 0 && !key_less(order[f - 1], order[f])) --f;
+      dup_first = order[f];
     }
-    seen = r.line;
-    m.users[static_cast<size_t>(r.user)].point_samples[idx] = r.p;
   }
-  for (size_t u = 0; u < user_names.size(); ++u) {
-    const size_t w = point_names[u].size();
-    for (size_t ti = 0; ti < times.size(); ++ti) {
-      for (size_t k = 0; k < w; ++k) {
-        if (!seen_line[u][ti * w + k]) {
-          return err(line_no, "file ends without a sample of " + user_names[u] + "/" + point_names[u][k] +
-                                  " at t=" + std::to_string(times[ti]) + " s (every transceiver needs one at every time)");
+  if (dup < rows.size()) {
+    const Row& r = rows[dup];
+    return err(r.line, "a second sample of " + user_names[static_cast<size_t>(r.user)] + "/" +
+                           point_names[static_cast<size_t>(r.user)][static_cast<size_t>(r.point)] +
+                           " at t=" + std::to_string(r.t) + " (first at line " + std::to_string(rows[dup_first].line) + ")");
+  }
+  uint64_t needed = 0;
+  for (const auto& pts : point_names) needed += static_cast<uint64_t>(times.size()) * pts.size();
+  if (needed != rows.size()) {
+    // Distinct keys, fewer than the grid: the first key of the grid order that no row has.
+    size_t at = 0;
+    for (size_t u = 0; u < user_names.size(); ++u) {
+      for (size_t ti = 0; ti < times.size(); ++ti) {
+        for (size_t k = 0; k < point_names[u].size(); ++k) {
+          const bool present = at < order.size() && static_cast<size_t>(rows[order[at]].user) == u &&
+                               time_of[order[at]] == ti && static_cast<size_t>(rows[order[at]].point) == k;
+          if (!present) {
+            return err(line_no, "file ends without a sample of " + user_names[u] + "/" + point_names[u][k] +
+                                    " at t=" + std::to_string(times[ti]) +
+                                    " s (every transceiver needs one at every time)");
+          }
+          ++at;
         }
       }
     }
   }
+  MotionSet m;
+  m.origin = origin;
+  m.users.resize(user_names.size());
+  for (size_t u = 0; u < user_names.size(); ++u) {
+    m.users[u].name = user_names[u];
+    m.users[u].points = point_names[u];
+    m.users[u].point_samples.assign(times.size() * point_names[u].size(), Vec3::Zero());
+  }
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Row& r = rows[i];
+    const size_t w = point_names[static_cast<size_t>(r.user)].size();
+    m.users[static_cast<size_t>(r.user)].point_samples[time_of[i] * w + static_cast<size_t>(r.point)] = r.p;
+  }
+  // Times from the file's own start: finite, and still increasing once shifted (far from zero,
+  // two neighbouring times can round to one).
   const double t0 = times.front();
-  for (double& t : times) t -= t0;
+  for (size_t i = 0; i < times.size(); ++i) {
+    const double t = times[i] - t0;
+    if (!std::isfinite(t) || (i > 0 && !(t > times[i - 1]))) {
+      return err(rows.front().line, "times span from " + std::to_string(t0) + " s: too wide or too finely spaced to keep apart");
+    }
+    times[i] = t;
+  }
   m.times = std::move(times);
   *out = std::move(m);
   return Status::ok();
 }
 
 Status load_trajectory_csv(const std::string& path, MotionSet* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return {COMOCAP_ERROR_FILE_IO, path + ": cannot open"};
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_trajectory_csv(ss.str(), path, out);
+  std::string text;
+  COMOCAP_RETURN_IF_ERROR(read_text_file(path, limits::kMaxMotionFileBytes, &text));
+  return parse_trajectory_csv(text, path, out);
 }
 
 }  // namespace comocap::sim

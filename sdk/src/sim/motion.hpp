@@ -44,6 +44,7 @@ class MotionSet {
   std::vector<double> times;  // s, increasing, times[0] = 0
   std::vector<MotionUser> users;
   Alignment alignment;
+  std::string origin;  // the file(s) it was read from, for messages
 
   double duration() const { return times.empty() ? 0.0 : times.back(); }
   int point_index(int user, const std::string& name) const;  // -1 if absent

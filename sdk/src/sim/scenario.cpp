@@ -2,10 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "core/limits.hpp"
 
 namespace comocap::sim {
 
 namespace {
+
+static_assert(limits::kMaxScenarioCycles <= static_cast<uint64_t>(std::numeric_limits<int>::max()),
+              "Scenario counts cycles in an int");
 
 constexpr double kSurfaceTrim = 0.03;  // m of each link's ends not tested (the transceiver's own surface)
 
@@ -119,7 +126,16 @@ Status Scenario::create(MotionSet motion, Layout layout, const ScenarioOptions& 
   const size_t users = motion.users.size(), env = s->env_ids_.size(), body = s->body_ids_.size();
   s->env_allowed_ = options.paper_occlusion ? paper_occlusion_mask(users, env)
                                             : std::vector<unsigned char>(users * env, 1);
-  s->cycles_ = static_cast<int>(std::floor(motion.duration() * options.rate_hz + 1e-9)) + 1;
+  // duration x rate from a file: in double, against the limit, before it becomes a count.
+  const double cycles = std::floor(motion.duration() * options.rate_hz + 1e-9) + 1.0;
+  if (!(cycles <= static_cast<double>(limits::kMaxScenarioCycles))) {
+    std::ostringstream what;
+    what << (motion.origin.empty() ? std::string("the motion") : motion.origin) << ": lasts "
+         << motion.duration() << " s; at " << options.rate_hz << " Hz that is " << cycles
+         << " cycles, more than the limit of " << limits::kMaxScenarioCycles;
+    return {COMOCAP_ERROR_INVALID_ARGUMENT, what.str()};
+  }
+  s->cycles_ = static_cast<int>(cycles);
   s->truth_.assign(body, Vec3::Zero());
   s->scratch_.assign(body, Vec3::Zero());
   s->joints_.resize(users);
