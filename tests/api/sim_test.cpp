@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -145,6 +147,33 @@ TEST(SimApi, BadInputGivesClearErrors) {
   EXPECT_EQ(comocap_sim_scenario_create_csv(good_csv.c_str(), nullptr, nullptr, err, sizeof err), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(comocap_sim_scenario_step(nullptr, nullptr), COMOCAP_ERROR_HANDLE_INVALID);
   EXPECT_EQ(comocap_sim_scenario_get_info(nullptr, nullptr), COMOCAP_ERROR_HANDLE_INVALID);
+}
+
+// A BVH declaring 1e14 frames: refused by the C API with the file, line and problem (not an
+// internal error from an allocation); a trajectory too long for the cycle count likewise.
+TEST(SimApi, AbsurdDeclaredSizesGiveTheParsersMessage) {
+  const std::string huge = ::testing::TempDir() + "/comocap_api_huge.bvh";
+  {
+    std::ofstream f(huge);
+    f << "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\n"
+         "MOTION\nFrames: 100000000000000\nFrame Time: 0.0083333\n0 0 0\n";
+  }
+  comocap_sim_scenario s = nullptr;
+  char err[512] = "";
+  EXPECT_EQ(comocap_sim_scenario_create_bvh(huge.c_str(), kB.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_PARSE);
+  EXPECT_EQ(s, nullptr);
+  EXPECT_NE(std::string(err).find(huge + ":8: Frames: 100000000000000 declared, more than the limit"), std::string::npos) << err;
+  const std::string csv = ::testing::TempDir() + "/comocap_api_long.csv";
+  {
+    std::ofstream f(csv);
+    f << "0,A,head,0,1,0\n0,A,right_wrist,0,1,0\n30000000,A,head,0,1,0\n30000000,A,right_wrist,0,1,0\n";
+  }
+  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(s, nullptr);
+  EXPECT_NE(std::string(err).find(csv + ": lasts 3e+07 s"), std::string::npos) << err;
+  EXPECT_NE(std::string(err).find("more than the limit"), std::string::npos) << err;
+  std::remove(huge.c_str());
+  std::remove(csv.c_str());
 }
 
 }  // namespace

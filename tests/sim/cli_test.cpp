@@ -42,6 +42,21 @@ TEST_F(Cli, BadBvhFilesExitWithCode2) {
   }
 }
 
+// comocap sim: a BVH declaring 1e14 frames exits with code 2 and the parser's file:line message.
+TEST_F(Cli, SimAbsurdFrameCountNamesFileAndLine) {
+  const std::string huge = ::testing::TempDir() + "/comocap_cli_huge.bvh";
+  {
+    std::ofstream f(huge);
+    f << "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\n"
+         "MOTION\nFrames: 100000000000000\nFrame Time: 0.0083333\n0 0 0\n";
+  }
+  const ToolRun r = run("sim --mocap " + huge + " " + kCmu + "19_01.bvh --rig-out " + ::testing::TempDir() + "/comocap_cli_huge.json");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(huge + ":8: Frames: 100000000000000 declared"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  std::remove(huge.c_str());
+}
+
 TEST_F(Cli, BadCsvPlacementAndLayoutExitWithCode2) {
   ToolRun r = run("bench paper" + json() + " --trajectories " + kData + "traj_missing_sample.csv");
   EXPECT_EQ(r.code, 2) << r.err;

@@ -118,5 +118,31 @@ TEST(Motion, FuzzCorpusReplays) {
   EXPECT_GT(n, 5);
 }
 
+// Times at the ends of the double range: their span is not finite; refused by the parser.
+TEST(Motion, CsvTimesSpanningTooWideRefused) {
+  MotionSet m;
+  Status s = parse_trajectory_csv("-1e308,A,head,0,1,0\n1e308,A,head,0,1,0\n", "wide.csv", &m);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE) << s.message();
+  EXPECT_EQ(s.message().rfind("wide.csv:1: times span", 0), 0u) << s.message();
+  // Distinct in the file, one time once shifted to start at zero.
+  s = parse_trajectory_csv("-1e20,A,head,0,1,0\n1,A,head,0,1,0\n2,A,head,0,1,0\n", "fine.csv", &m);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE) << s.message();
+}
+
+// A sparse file (one point at many times, many points at one) is refused before its grid of
+// times x points is allocated, with the first missing sample as before; a duplicate still comes first.
+TEST(Motion, CsvSparseGridRefusedWithFirstMissingSample) {
+  std::string text;
+  for (int k = 0; k < 99; ++k) text += "0,A,p" + std::to_string(k) + ",0,0,0\n";
+  for (int t = 1; t <= 20000; ++t) text += std::to_string(t) + ",A,p0,0,0,0\n";
+  MotionSet m;
+  Status s = parse_trajectory_csv(text, "sparse.csv", &m);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE);
+  EXPECT_EQ(s.message(), "sparse.csv:20099: file ends without a sample of A/p1 at t=1.000000 s (every transceiver needs one at every time)");
+  text += "5,A,p0,1,1,1\n";
+  s = parse_trajectory_csv(text, "sparse.csv", &m);
+  EXPECT_EQ(s.message(), "sparse.csv:20100: a second sample of A/p0 at t=5.000000 (first at line 104)");
+}
+
 }  // namespace
 }  // namespace comocap::sim

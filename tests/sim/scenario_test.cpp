@@ -242,5 +242,23 @@ TEST(Geometry, SegmentDistance) {
   EXPECT_NEAR(segment_distance(Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 2, 0), Vec3(1, 2, 0)), 2.0, 1e-12);
 }
 
+// A trajectory spanning 3e7 s at 120 Hz is 3.6e9 cycles: more than an int holds and than the
+// limit; refused with the file's name, not wrapped into a negative count.
+TEST(Scenario, CycleCountOverTheLimitRefused) {
+  MotionSet m;
+  ASSERT_TRUE(parse_trajectory_csv("0,A,head,0,1,0\n30000000,A,head,0,1,0\n", "long.csv", &m).is_ok());
+  std::unique_ptr<Scenario> s;
+  const Status st = Scenario::create(std::move(m), room4(), ScenarioOptions(), &s);
+  EXPECT_EQ(st.code(), COMOCAP_ERROR_INVALID_ARGUMENT) << st.message();
+  EXPECT_EQ(st.message(), "long.csv: lasts 3e+07 s; at 120 Hz that is 3.6e+09 cycles, more than the limit of 1000000000");
+  EXPECT_EQ(s, nullptr);
+  // Just under the limit at the highest rate: accepted, with the count exact.
+  ASSERT_TRUE(parse_trajectory_csv("0,A,head,0,1,0\n99999.9999,A,head,0,1,0\n", "long.csv", &m).is_ok());
+  ScenarioOptions o;
+  o.rate_hz = 10000.0;
+  ASSERT_TRUE(Scenario::create(std::move(m), room4(), o, &s).is_ok());
+  EXPECT_EQ(s->cycles(), 999999999 + 1);
+}
+
 }  // namespace
 }  // namespace comocap::sim
