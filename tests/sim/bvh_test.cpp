@@ -17,6 +17,7 @@
 #include <string>
 
 #include "core/limits.hpp"
+#include "fuzz/bvh_generator.hpp"
 
 // The largest single allocation while g_track is set: a parser that allocates from a declared
 // count, before checking it, shows up here.
@@ -415,6 +416,30 @@ TEST(BvhHostile, RealDataParsesAsBefore) {
     EXPECT_NEAR(offset_sum, c.offset_sum, 1e-5);
     EXPECT_EQ(parent_sum, c.parent_sum);
   }
+}
+
+// The structure-aware fuzzer's corpus (tests/fuzz/corpus/bvh_structure/: generator programs)
+// replayed through the same generator, on a small stack: no crash, every refusal names its origin,
+// what is accepted is within the limits.
+TEST(BvhHostile, StructureFuzzCorpusReplays) {
+  const std::filesystem::path dir = COMOCAP_TEST_DATA_DIR "/../fuzz/corpus/bvh_structure";
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    std::ifstream in(entry.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string text = fuzz::bvh_from_bytes(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    Status s;
+    BvhClip clip;
+    on_small_stack([&] { s = parse_bvh(text, "corpus", 1.0, &clip); });
+    if (s.is_ok()) {
+      EXPECT_LE(clip.joints.size(), static_cast<size_t>(limits::kMaxBvhJoints)) << entry.path();
+      EXPECT_EQ(clip.motion.size(), static_cast<size_t>(clip.frames) * static_cast<size_t>(clip.channel_count));
+    } else {
+      EXPECT_EQ(s.message().rfind("corpus", 0), 0u) << s.message();
+    }
+    ++n;
+  }
+  EXPECT_GT(n, 5);
 }
 
 }  // namespace

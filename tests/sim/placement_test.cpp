@@ -41,6 +41,20 @@ TEST(Placement, JsonErrorsNameFileAndLine) {
   EXPECT_EQ(load_placement_json(kData + "nope.json", &p).code(), COMOCAP_ERROR_FILE_IO);
 }
 
+// Deep nesting is refused before the document is built, at the line where it passes the limit;
+// brackets inside strings do not count.
+TEST(Placement, DeepJsonNestingRefused) {
+  Placement p;
+  const std::string deep = "{\"sites\":\n" + std::string(100000, '[') + std::string(100000, ']') + "}";
+  Status s = parse_placement_json(deep, "deep.json", &p);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE);
+  EXPECT_EQ(s.message(), "deep.json:2: nested deeper than 32 levels") << s.message();
+  const std::string quoted = "{\"sites\": [{\"name\": \"" + std::string(100, '[') + "\\\"{\", \"joint\": \"Hips\"}]}";
+  s = parse_placement_json(quoted, "quoted.json", &p);
+  EXPECT_TRUE(s.is_ok()) << s.message();
+  EXPECT_EQ(p.sites[0].name, std::string(100, '[') + "\"{");
+}
+
 TEST(Layout, NamedLayoutsAndJson) {
   Layout l;
   ASSERT_TRUE(make_layout("paper2", &l).is_ok());

@@ -1,21 +1,17 @@
 #include "sim/placement.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
+
+#include "core/limits.hpp"
+#include "sim/text_file.hpp"
 
 namespace comocap::sim {
 
 namespace {
 
 Status read_text(const std::string& path, std::string* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return {COMOCAP_ERROR_FILE_IO, path + ": cannot open"};
-  std::stringstream ss;
-  ss << in.rdbuf();
-  *out = ss.str();
-  return Status::ok();
+  return read_text_file(path, limits::kMaxMotionFileBytes, out);
 }
 
 bool read_vec3(const nlohmann::json& j, Vec3* out) {
@@ -36,6 +32,25 @@ int line_at_byte(const std::string& text, size_t byte) {
 }
 
 Status parse_json(const std::string& text, const std::string& origin, nlohmann::json* out) {
+  // Nesting outside strings, held to the limit before the document is built.
+  int depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > limits::kMaxJsonDepthSim) {
+        return {COMOCAP_ERROR_PARSE, origin + ":" + std::to_string(line_at_byte(text, i)) +
+                                         ": nested deeper than " + std::to_string(limits::kMaxJsonDepthSim) + " levels"};
+      }
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
   try {
     *out = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
