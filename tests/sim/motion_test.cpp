@@ -1,6 +1,10 @@
 #include "sim/motion.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <thread>
 
 #include <filesystem>
 #include <fstream>
@@ -142,6 +146,24 @@ TEST(Motion, CsvSparseGridRefusedWithFirstMissingSample) {
   text += "5,A,p0,1,1,1\n";
   s = parse_trajectory_csv(text, "sparse.csv", &m);
   EXPECT_EQ(s.message(), "sparse.csv:20100: a second sample of A/p0 at t=5.000000 (first at line 104)");
+}
+
+// A file without a size (a pipe) is read whole, under the same limit.
+TEST(Motion, CsvFromAPipe) {
+  const std::string fifo = ::testing::TempDir() + "/comocap_motion_fifo.csv";
+  std::remove(fifo.c_str());
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] {
+    std::ofstream out(fifo);
+    out << "0,A,head,0,1,0\n1,A,head,0,2,0\n";
+  });
+  MotionSet m;
+  const Status s = load_trajectory_csv(fifo, &m);
+  writer.join();
+  std::remove(fifo.c_str());
+  ASSERT_TRUE(s.is_ok()) << s.message();
+  EXPECT_EQ(m.times.size(), 2u);
+  EXPECT_EQ(m.origin, fifo);
 }
 
 }  // namespace
