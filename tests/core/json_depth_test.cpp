@@ -20,7 +20,7 @@ TEST(JsonDepth, AtTheLimitPassesOneDeeperIsRefusedWithTheOffset) {
   EXPECT_TRUE(check_json_depth(nested(limits::kMaxJsonDepth), "a.json", COMOCAP_ERROR_PARSE).is_ok());
   const Status s = check_json_depth(nested(limits::kMaxJsonDepth + 1), "a.json", COMOCAP_ERROR_PARSE);
   EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE);
-  EXPECT_NE(s.message().find("a.json: byte offset "), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("a.json:1: the JSON nests deeper than 64 levels"), std::string::npos) << s.message();
   EXPECT_NE(s.message().find("kMaxJsonDepth"), std::string::npos) << s.message();
 }
 
@@ -28,7 +28,7 @@ TEST(JsonDepth, AMillionLevelsAreRefusedInOnePass) {
   const std::string deep(1000000, '[');
   const Status s = check_json_depth(deep, "deep.json", COMOCAP_ERROR_RIG_INVALID);
   EXPECT_EQ(s.code(), COMOCAP_ERROR_RIG_INVALID);
-  EXPECT_NE(s.message().find("byte offset " + std::to_string(limits::kMaxJsonDepth)), std::string::npos)
+  EXPECT_NE(s.message().find("at byte offset " + std::to_string(limits::kMaxJsonDepth) + " "), std::string::npos)
       << s.message();
 }
 

@@ -162,7 +162,7 @@ TEST(Rig, DeeplyNestedFilesAreRefusedBeforeParsing) {
   Rig rig;
   const Status s = parse_rig_json(text, "deep.json", &rig);
   EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE);
-  EXPECT_NE(s.message().find("deep.json: byte offset 73: the JSON nests deeper than 64"), std::string::npos)
+  EXPECT_NE(s.message().find("deep.json:1: the JSON nests deeper than 64 levels of arrays and objects at byte offset 73"), std::string::npos)
       << s.message();
 }
 

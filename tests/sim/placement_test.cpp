@@ -48,7 +48,7 @@ TEST(Placement, DeepJsonNestingRefused) {
   const std::string deep = "{\"sites\":\n" + std::string(100000, '[') + std::string(100000, ']') + "}";
   Status s = parse_placement_json(deep, "deep.json", &p);
   EXPECT_EQ(s.code(), COMOCAP_ERROR_PARSE);
-  EXPECT_EQ(s.message(), "deep.json:2: nested deeper than 32 levels") << s.message();
+  EXPECT_EQ(s.message().rfind("deep.json:2: the JSON nests deeper than 64 levels", 0), 0u) << s.message();
   const std::string quoted = "{\"sites\": [{\"name\": \"" + std::string(100, '[') + "\\\"{\", \"joint\": \"Hips\"}]}";
   s = parse_placement_json(quoted, "quoted.json", &p);
   EXPECT_TRUE(s.is_ok()) << s.message();

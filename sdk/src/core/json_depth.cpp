@@ -21,9 +21,13 @@ Status check_json_depth(const char* text, size_t size, const std::string& name, 
     if (c == '"') {
       in_string = true;
     } else if (c == '[' || c == '{') {
-      if (++depth > max_depth)
-        return Status(code, name + ": byte offset " + std::to_string(i) + ": the JSON nests deeper than " +
-                                std::to_string(max_depth) + " levels of arrays and objects (limits::kMaxJsonDepth)");
+      if (++depth > max_depth) {
+        size_t line = 1;
+        for (size_t j = 0; j < i; ++j) line += text[j] == '\n' ? 1 : 0;
+        return Status(code, name + ":" + std::to_string(line) + ": the JSON nests deeper than " +
+                                std::to_string(max_depth) + " levels of arrays and objects at byte offset " +
+                                std::to_string(i) + " (limits::kMaxJsonDepth)");
+      }
     } else if ((c == ']' || c == '}') && depth > 0) {
       --depth;
     }

@@ -11,7 +11,7 @@
 
 namespace comocap {
 
-// `code` with "<name>: byte offset N: the JSON nests deeper than D levels ..." when the text nests
+// `code` with "<name>:<line>: the JSON nests deeper than D levels ... at byte offset N" when it nests
 // deeper than `max_depth`; ok otherwise (whether the text is valid JSON is the parser's business).
 Status check_json_depth(const char* text, size_t size, const std::string& name, comocap_result code,
                         int max_depth = limits::kMaxJsonDepth);

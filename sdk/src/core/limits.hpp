@@ -34,7 +34,7 @@ inline constexpr uint32_t kInitialisationRanges = 64;
 // ---- avatars (glTF 2.0 / VRM) -----------------------------------------------------------------
 inline constexpr size_t kMaxAvatarFileBytes = size_t(512) << 20;  // .glb/.vrm/.gltf, and each external buffer/image
 inline constexpr size_t kMaxGltfJsonBytes = size_t(64) << 20;     // the JSON (.gltf, or the JSON chunk of a .glb)
-inline constexpr int kMaxJsonDepth = 64;                   // nesting of arrays and objects (glTF JSON, bone maps)
+inline constexpr int kMaxJsonDepth = 64;  // nesting of arrays and objects (glTF JSON, bone maps, rigs, placements, layouts)
 inline constexpr int kMaxGltfNodes = 65536;
 inline constexpr int kMaxGltfMeshes = 16384;
 inline constexpr int kMaxGltfSkins = 1024;
@@ -60,7 +60,6 @@ inline constexpr double kMinBvhFrameTime = 1e-6;            // s, "Frame Time:"
 inline constexpr double kMaxBvhFrameTime = 60.0;            // s
 inline constexpr uint64_t kMaxMotionSamples = uint64_t(1) << 24;  // per person: samples x (joints + points)
 inline constexpr size_t kMaxTrajectoryRows = size_t(1) << 25;      // sample rows of one trajectory CSV
-inline constexpr int kMaxJsonDepthSim = 32;                 // nesting of a placement or layout JSON
 inline constexpr uint64_t kMaxScenarioCycles = 1000000000;  // duration x rate (fits the C API's uint32 count)
 
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "core/json_depth.hpp"
 #include "core/limits.hpp"
 #include "sim/text_file.hpp"
 
@@ -32,25 +33,8 @@ int line_at_byte(const std::string& text, size_t byte) {
 }
 
 Status parse_json(const std::string& text, const std::string& origin, nlohmann::json* out) {
-  // Nesting outside strings, held to the limit before the document is built.
-  int depth = 0;
-  bool in_string = false;
-  for (size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (in_string) {
-      if (c == '\\') ++i;
-      else if (c == '"') in_string = false;
-    } else if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      if (++depth > limits::kMaxJsonDepthSim) {
-        return {COMOCAP_ERROR_PARSE, origin + ":" + std::to_string(line_at_byte(text, i)) +
-                                         ": nested deeper than " + std::to_string(limits::kMaxJsonDepthSim) + " levels"};
-      }
-    } else if (c == ']' || c == '}') {
-      --depth;
-    }
-  }
+  // Nesting is held to the limit before the document is built.
+  COMOCAP_RETURN_IF_ERROR(check_json_depth(text, origin, COMOCAP_ERROR_PARSE));
   try {
     *out = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
