@@ -44,7 +44,15 @@ done
 [ "$broken" -eq 0 ] || fail "broken links in the docs"
 echo "build-docs: every relative link in README.md and docs/*.md resolves"
 
-# 3) The guide's examples, compiled and run against the built library.
+# 3) Every limit of sdk/src/core/limits.hpp is in the limits table (docs/limits.md).
+missing=0
+for name in $(sed -n 's/^inline constexpr [a-z_0-9]* \(k[A-Za-z0-9]*\) =.*/\1/p' sdk/src/core/limits.hpp); do
+  grep -q "\`$name\`" docs/limits.md || { echo "build-docs: $name (sdk/src/core/limits.hpp) is not in docs/limits.md" >&2; missing=1; }
+done
+[ "$missing" -eq 0 ] || fail "docs/limits.md is out of step with sdk/src/core/limits.hpp"
+echo "build-docs: docs/limits.md lists every constant of sdk/src/core/limits.hpp"
+
+# 4) The guide's examples, compiled and run against the built library.
 if [ ! -e "$BUILD/lib/libcomocap.so" ]; then
   echo "build-docs: $BUILD/lib/libcomocap.so is missing; building it"
   if [ ! -f "$BUILD/CMakeCache.txt" ]; then
