@@ -56,6 +56,13 @@ if(COMOCAP_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Shared libraries are linked with --no-undefined, except in clang's instrumented builds: clang
+# links the sanitizer runtime into executables only, and a shared library finds it at load time.
+set(COMOCAP_NO_UNDEFINED -Wl,--no-undefined)
+if((COMOCAP_SANITIZE OR COMOCAP_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set(COMOCAP_NO_UNDEFINED "")
+endif()
+
 # ---- the core: every layer below the C API, one folder each --------------------------------
 # Layers (data flows down the list): core -> filter -> sim, io -> avatar -> retarget.
 set(COMOCAP_CORE_LAYERS core filter sim io avatar retarget)
@@ -86,7 +93,7 @@ target_include_directories(comocap PUBLIC
 set_target_properties(comocap PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 # Only comocap_* symbols leave the library (static libstdc++ parts stay hidden).
 target_link_options(comocap PRIVATE
-  -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map -Wl,--no-undefined)
+  -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map ${COMOCAP_NO_UNDEFINED})
 set_property(TARGET comocap APPEND PROPERTY LINK_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map)
 # The API layer's object code is also used in-tree by the tool (static, all symbols).
 add_library(comocap_api_static STATIC $<TARGET_OBJECTS:comocap_api_objects>)
@@ -195,7 +202,7 @@ if(TARGET comocap_render)
     VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
   target_link_libraries(comocap_render_shared PUBLIC comocap PRIVATE comocap_render comocap_warnings)
   target_link_options(comocap_render_shared PRIVATE
-    -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/render_api/render_exports.map -Wl,--no-undefined)
+    -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/render_api/render_exports.map ${COMOCAP_NO_UNDEFINED})
   set_property(TARGET comocap_render_shared APPEND PROPERTY LINK_DEPENDS
     ${CMAKE_SOURCE_DIR}/sdk/src/render_api/render_exports.map)
   if(TARGET test_api_render)

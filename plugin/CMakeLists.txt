@@ -10,7 +10,7 @@ target_link_libraries(comocap_plugin PRIVATE comocap_api_static comocap_warnings
 # no SONAME version chain. Everything but the entry point stays local, including the comocap_*
 # functions of the static API it carries, so it can sit next to another libcomocap in a process.
 target_link_options(comocap_plugin PRIVATE
-  -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/exports.map -Wl,--no-undefined
+  -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/exports.map ${COMOCAP_NO_UNDEFINED}
   -Wl,--exclude-libs,ALL)
 set_property(TARGET comocap_plugin APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/exports.map)
 
