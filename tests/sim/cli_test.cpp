@@ -5,7 +5,9 @@
 
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "common/run_tool.hpp"
 
@@ -85,18 +87,117 @@ TEST_F(Cli, PaperFromCsvWritesEveryKey) {
   }
 }
 
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+// The shipped LIAS-CUHKSZ run is deterministic, so the figures below are the measured ones
+// (docs/paper-experiments.md: ls 0.075, ekf 0.070 = 0.93 x, ekf_rigid 0.061 = 0.82 x) with a
+// margin of about 0.02 in the ratios and 0.005 m in the RMS: no run-to-run noise, but builds with
+// other compilers or -march (FMA contraction) moved these figures by up to 2 % before.
 TEST_F(Cli, UwbDefaultRun) {
   const std::string out = ::testing::TempDir() + "/comocap_cli_uwb.json";
   const ToolRun r = run("bench uwb --json " + out);
   ASSERT_EQ(r.code, 0) << r.err;
-  std::ifstream in(out);
-  const nlohmann::json j = nlohmann::json::parse(in);
+  const nlohmann::json j = read_json(out);
   for (const char* k : {"ls_rms_m", "ekf_rms_m", "ekf_rigid_rms_m", "ls_rms_3d_m", "bias_handling", "outlier_handling",
-                        "quaternion_convention", "rms_kind"}) {
+                        "quaternion_convention", "rms_kind", "fitted_on", "scored_on", "fitted", "bias_model",
+                        "anchor_delay_m", "tag_delay_m", "range_sigma_m"}) {
     EXPECT_TRUE(j.contains(k)) << k;
   }
-  EXPECT_LT(j["ls_rms_m"].get<double>(), 0.2);
-  EXPECT_LT(j["ekf_rigid_rms_m"].get<double>(), j["ls_rms_m"].get<double>());
+  // Fitted on the first 10 s, scored on everything after it and nothing else.
+  EXPECT_EQ(j["fitted_on"]["start_s"].get<double>(), 0.0);
+  EXPECT_EQ(j["fitted_on"]["end_s"].get<double>(), 10.0);
+  ASSERT_EQ(j["scored_on"].size(), 1u);
+  EXPECT_EQ(j["scored_on"][0]["start_s"].get<double>(), 10.0);
+  EXPECT_NEAR(j["scored_on"][0]["end_s"].get<double>(), 129.1, 0.01);
+  EXPECT_EQ(j["bias_model"].get<std::string>(), "device");
+  EXPECT_EQ(j["bias_parameters"].get<int>(), 10);
+  // The convention the calibration segment picks; the equivalent inverse (a flipped body turning
+  // about the vertical) is the only other acceptable answer.
+  const std::string conv = j["quaternion_convention"].get<std::string>();
+  EXPECT_TRUE(conv == "w,x,y,z, half turn about local x" || conv == "w,x,y,z, inverse, half turn about local x") << conv;
+  const double ls = j["ls_rms_m"].get<double>(), ekf = j["ekf_rms_m"].get<double>(),
+               rigid = j["ekf_rigid_rms_m"].get<double>();
+  EXPECT_LT(ls, 0.080);
+  EXPECT_LT(ekf, 0.075);
+  EXPECT_LT(rigid, 0.066);
+  EXPECT_LT(ekf / ls, 0.955);
+  EXPECT_LT(rigid / ls, 0.845);
+  EXPECT_NEAR(j["ekf_over_ls"].get<double>(), ekf / ls, 1e-12);
+  // The calibration removes most of the error: the raw ranges are three times worse for least squares.
+  EXPECT_GT(j["uncalibrated"]["ls_rms_m"].get<double>(), 2.5 * ls);
+}
+
+// Nothing fitted may depend on the truth outside the calibration segment: the same run with the
+// truth after the segment mangled (positions moved 1 m, the quaternion's order rotated) fits the
+// same convention, biases and sigma; only the scores change.
+TEST_F(Cli, UwbFitsOnlyOnCalibrationSegment) {
+  const std::string dir = COMOCAP_SAMPLE_DATA_DIR "/uwb/lias_cuhksz/";
+  const std::string truth = ::testing::TempDir() + "/comocap_cli_uwb_truth_mangled.csv";
+  {
+    std::ifstream in(dir + "motion_capture_dynamic_exp_mid.csv");
+    ASSERT_TRUE(in.good());
+    std::ofstream o(truth);
+    std::string line;
+    int mangled = 0;
+    while (std::getline(in, line)) {
+      // The first range epoch is at 9:37:27.039, so the segment ends at 9:37:37.039; interpolation
+      // reads the pose after it, so keep 0.2 s more.
+      int h = 0, m = 0;
+      double sec = 0;
+      const size_t sp = line.find(' ');
+      if (sp != std::string::npos && std::sscanf(line.c_str() + sp + 1, "%d:%d:%lf", &h, &m, &sec) == 3 &&
+          h * 3600 + m * 60 + sec > 9 * 3600 + 37 * 60 + 37.24) {
+        std::vector<std::string> f;
+        std::stringstream ss(line);
+        std::string cell;
+        while (std::getline(ss, cell, ',')) f.push_back(cell);
+        ASSERT_EQ(f.size(), 8u) << line;
+        line = f[0] + "," + std::to_string(std::stod(f[1]) + 1.0) + "," + f[2] + "," + f[3] + "," + f[5] + "," + f[6] +
+               "," + f[7] + "," + f[4];
+        ++mangled;
+      }
+      o << line << "\n";
+    }
+    ASSERT_GT(mangled, 10000);
+  }
+  const std::string a = ::testing::TempDir() + "/comocap_cli_uwb_a.json";
+  const std::string b = ::testing::TempDir() + "/comocap_cli_uwb_b.json";
+  ToolRun r = run("bench uwb --json " + a);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = run("bench uwb --json " + b + " --truth " + truth);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json ja = read_json(a), jb = read_json(b);
+  for (const char* k : {"quaternion_convention", "per_link_bias_m", "range_sigma_m", "quaternion_check_calibrated_sigma_m",
+                        "anchor_delay_m", "tag_delay_m", "calibration_samples", "fitted_on"}) {
+    EXPECT_TRUE(ja.contains(k)) << k;
+    EXPECT_EQ(ja[k], jb[k]) << k;
+  }
+  EXPECT_GT(jb["ls_rms_m"].get<double>(), ja["ls_rms_m"].get<double>() + 0.5);  // the scores do see the change
+}
+
+// A calibration segment elsewhere (the robustness line in docs/paper-experiments.md): fitted there,
+// scored before and after it.
+TEST_F(Cli, UwbCalibrationInTheMiddle) {
+  const std::string out = ::testing::TempDir() + "/comocap_cli_uwb_mid.json";
+  const ToolRun r = run("bench uwb --json " + out + " --calibration-start-s 60");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = read_json(out);
+  EXPECT_EQ(j["fitted_on"]["start_s"].get<double>(), 60.0);
+  EXPECT_EQ(j["fitted_on"]["end_s"].get<double>(), 70.0);
+  ASSERT_EQ(j["scored_on"].size(), 2u);
+  EXPECT_EQ(j["scored_on"][0]["start_s"].get<double>(), 0.0);
+  EXPECT_EQ(j["scored_on"][0]["end_s"].get<double>(), 60.0);
+  EXPECT_EQ(j["scored_on"][1]["start_s"].get<double>(), 70.0);
+  // Three tags over about 119 of the 129 s at about 100 Hz (35,484 with the segment at the start).
+  EXPECT_GT(j["scored_tag_epochs"].get<int>(), 35000);
+  EXPECT_LT(j["scored_tag_epochs"].get<int>(), 36000);
+  // Measured 0.073 / 0.068 / 0.059 m.
+  EXPECT_LT(j["ls_rms_m"].get<double>(), 0.078);
+  EXPECT_LT(j["ekf_rms_m"].get<double>(), j["ls_rms_m"].get<double>());
+  EXPECT_LT(j["ekf_rigid_rms_m"].get<double>(), 0.85 * j["ls_rms_m"].get<double>());
 }
 
 }  // namespace
