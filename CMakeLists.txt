@@ -54,6 +54,11 @@ endif()
 if(COMOCAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # C programs (the plugin host, the C API tests) load the C++ library: clang must give them the
+  # C++ part of the UBSan runtime too.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_link_options(-fsanitize-link-c++-runtime)
+  endif()
 endif()
 
 # Shared libraries are linked with --no-undefined, except in clang's instrumented builds: clang

@@ -6,7 +6,7 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build demo test sanitize sanitize-configure docs fuzz clean
+.PHONY: all deps configure build demo test sanitize docs fuzz clean
 
 all: build
 
@@ -25,18 +25,15 @@ demo: build
 test: build
 	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 600 $(CTEST_ARGS)
 
-# One instrumented configuration serves the sanitizer tests and the fuzzers: clang (its UBSan
-# compiles this code about 4x faster than GCC's), ASan + UBSan, libFuzzer coverage
-# (fuzzer-no-link) inside the library, no renderer (its tests are left out of the run anyway).
+# The sanitizer configuration: GCC's ASan + UBSan (the numerics the tests were written against),
+# at -O1 with line tables only (-g1): compiling this code at -O2 -g under GCC's UBSan takes about
+# 2.5x as long, for the same checks; no renderer (its tests are left out of the run anyway).
 SANITIZE_BUILD ?= build-sanitize
-SANITIZE_CMAKE_FLAGS = -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang \
-  -DCMAKE_CXX_COMPILER=clang++ -DCOMOCAP_SANITIZE=ON -DCOMOCAP_FUZZ=ON -DCOMOCAP_BUILD_RENDER=OFF
+SANITIZE_CMAKE_FLAGS = -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOMOCAP_SANITIZE=ON -DCOMOCAP_BUILD_RENDER=OFF \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 
 sanitize:
-	@$(MAKE) --no-print-directory test BUILD=$(SANITIZE_BUILD) CMAKE_FLAGS="$(SANITIZE_CMAKE_FLAGS)" CTEST_ARGS="-LE 'install|nosanitize|render|slow-under-asan|bench'"
-
-sanitize-configure:
-	@$(MAKE) --no-print-directory configure BUILD=$(SANITIZE_BUILD) CMAKE_FLAGS="$(SANITIZE_CMAKE_FLAGS)"
+	@$(MAKE) --no-print-directory test BUILD=$(SANITIZE_BUILD) CMAKE_FLAGS='$(SANITIZE_CMAKE_FLAGS)' CTEST_ARGS="-LE 'install|nosanitize|render|slow-under-asan|bench'"
 
 fuzz:
 	@scripts/fuzz.sh

@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets and runs each for a bounded time on its corpus.
+# Builds the libFuzzer targets with clang and runs each for a bounded time on its corpus.
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 30; FUZZ_JOBS=2 runs two targets at a time)
-# The targets live in the instrumented configuration `make sanitize` uses (clang, ASan + UBSan,
-# libFuzzer coverage inside the library: build-sanitize/, or $SANITIZE_BUILD), so CI compiles the
-# library once for both. New interesting inputs go to <build>/fuzz-corpus/<name>/; crashes to
-# <build>/fuzz-crashes/<name>/ and make the script fail. Copy the ones worth keeping into
-# tests/fuzz/corpus/<name>/ (the layers' tests replay that corpus).
-# The last lines print one summary row per target: executions, coverage (edges), features, corpus
-# size and crashes, the figures docs/reliability.md quotes.
+# The build (build-fuzz/) is the library alone, instrumented with ASan + UBSan and libFuzzer's
+# coverage, without the tests or the renderer. New interesting inputs go to
+# build-fuzz/fuzz-corpus/<name>/; crashes to build-fuzz/fuzz-crashes/<name>/ and make the script
+# fail. Copy the ones worth keeping into tests/fuzz/corpus/<name>/ (the layers' tests replay that
+# corpus). The last lines print one summary row per target: executions, coverage (edges),
+# features, corpus size and crashes, the figures docs/reliability.md quotes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-30}
-BUILD=${SANITIZE_BUILD:-build-sanitize}
-make --no-print-directory sanitize-configure SANITIZE_BUILD="$BUILD"
+BUILD=build-fuzz
+scripts/install-deps.sh
+cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang \
+  -DCMAKE_CXX_COMPILER=clang++ -DCOMOCAP_FUZZ=ON -DCOMOCAP_BUILD_TESTS=OFF \
+  -DCOMOCAP_BUILD_RENDER=OFF > "$BUILD.configure.log" 2>&1 || { cat "$BUILD.configure.log"; exit 1; }
 targets=$(cd tests/fuzz && ls fuzz_*.cpp 2>/dev/null | sed 's/\.cpp$//' || true)
 [ -n "$targets" ] || { echo "fuzz: no targets"; exit 0; }
 cmake --build "$BUILD" -j "$(nproc)" --target $targets

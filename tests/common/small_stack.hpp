@@ -85,7 +85,8 @@ inline void* entry(void* arg) {
   stack_t ss{};
   ss.ss_sp = alt;
   ss.ss_size = sizeof alt;
-  ::sigaltstack(&ss, nullptr);
+  stack_t previous{};
+  ::sigaltstack(&ss, &previous);
   struct sigaction sa{};
   sa.sa_sigaction = on_fault;
   sa.sa_flags = SA_SIGINFO | SA_ONSTACK;
@@ -108,6 +109,9 @@ inline void* entry(void* arg) {
   job.use.ran = true;
   job.use.used = static_cast<size_t>(top - deepest);
   job.use.size = static_cast<size_t>(top - lo);
+  // Give the thread back its own alternate stack: a sanitizer runtime releases the current one
+  // when the thread ends, and this one is static.
+  ::sigaltstack(&previous, nullptr);
   return nullptr;
 }
 

@@ -22,6 +22,17 @@
 #include "core/limits.hpp"
 #include "filter/tracker.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+#define COMOCAP_TEST_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define COMOCAP_TEST_UNDER_ASAN 1
+#endif
+#endif
+#ifndef COMOCAP_TEST_UNDER_ASAN
+#define COMOCAP_TEST_UNDER_ASAN 0
+#endif
+
 namespace comocap::filter {
 namespace {
 
@@ -187,6 +198,11 @@ class ThousandUsers : public ::testing::TestWithParam<Method> {};
 TEST_P(ThousandUsers, CreatedAndRunWithinALinearBound) {
   const Method method = GetParam();
   const TrackerConfig c = config_for(method);
+#if COMOCAP_TEST_UNDER_ASAN
+  // AddressSanitizer's redzones and its quarantine of freed blocks (up to 256 MB) are in the peak:
+  // the bound is about the SDK's own memory, measured in the uninstrumented builds.
+  GTEST_SKIP() << "memory bounds are measured without AddressSanitizer";
+#endif
   long peak_kb[3] = {0, 0, 0};
   int i = 0;
   for (int users : {10, 100, 1000}) {
