@@ -246,17 +246,22 @@ void Tracker::marginalise_references(size_t user, double t, Workspace& ws, const
     *side = inter_candidates[k].side;
     return true;
   };
+  // The k-th kept inter-user side, when it was used: the body at its far end and that body's user.
+  auto used_reference = [&](size_t k, uint32_t* index, int* side, int* far, int* ref) {
+    if (!side_at(k, index, side) || !(side_done_[2 * *index + static_cast<size_t>(*side)] & kUsed)) return false;
+    const QueuedRange& q = ranges_[*index];
+    *far = node_[static_cast<size_t>(*side == 0 ? q.b : q.a)].body;
+    *ref = body_[static_cast<size_t>(*far)].user;
+    return true;
+  };
   int done_up_to = -1;
   while (true) {
     // The batch: the lowest reference users above done_up_to.
     ws.batch.clear();
     for (size_t k = 0; k < inter_count; ++k) {
       uint32_t index = 0;
-      int side = 0;
-      if (!side_at(k, &index, &side) || !(side_done_[2 * index + static_cast<size_t>(side)] & kUsed)) continue;
-      const QueuedRange& q = ranges_[index];
-      const int far = node_[static_cast<size_t>(side == 0 ? q.b : q.a)].body;
-      const int ref = body_[static_cast<size_t>(far)].user;
+      int side = 0, far = -1, ref = 0;
+      if (!used_reference(k, &index, &side, &far, &ref)) continue;
       if (ref <= done_up_to) continue;
       const size_t at = static_cast<size_t>(std::lower_bound(ws.batch.begin(), ws.batch.end(), ref) - ws.batch.begin());
       if (at < ws.batch.size() && ws.batch[at] == ref) continue;
@@ -275,11 +280,9 @@ void Tracker::marginalise_references(size_t user, double t, Workspace& ws, const
     }
     for (size_t k = 0; k < inter_count; ++k) {
       uint32_t index = 0;
-      int side = 0;
-      if (!side_at(k, &index, &side) || !(side_done_[2 * index + static_cast<size_t>(side)] & kUsed)) continue;
+      int side = 0, far = -1, ref = 0;
+      if (!used_reference(k, &index, &side, &far, &ref)) continue;
       const QueuedRange& q = ranges_[index];
-      const int far = node_[static_cast<size_t>(side == 0 ? q.b : q.a)].body;
-      const int ref = body_[static_cast<size_t>(far)].user;
       ReferenceSlot* slot = reference_slot(ws, ref, b.size);
       if (!slot) continue;
       Eigen::Matrix<double, 12, 1> h;
