@@ -161,25 +161,56 @@ INSTANTIATE_TEST_SUITE_P(Methods, DenseAgreement,
 
 TEST(Tracker, ComocapEqualsJointForTwoUsersUpToOrder) {
   // With two users there is no reference-reference block: the paper's scheme is the joint EKF,
-  // applied in the target-in-turn order. Same measurements, nearly the same estimate.
-  Scene s = make_scene(2, 4);
-  Truth truth = initial_truth(s);
-  std::unique_ptr<Tracker> a, b;
-  ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Joint, 1.0), &a));
-  ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Comocap, 1.0), &b));
-  start_from(*a, nullptr, s, truth, 0.01, 0.1);
-  start_from(*b, nullptr, s, truth, 0.01, 0.1);
-  std::mt19937_64 rng(9);
-  for (int f = 1; f <= 50; ++f) {
-    step_truth(&truth, 1.0, 0.01, rng);
-    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) {
-      a->push_range(m);
-      b->push_range(m);
+  // applied in the target-in-turn order. With linear measurements sequential scalar updates commute
+  // exactly; a range is relinearised at the estimate left by the updates before it, so the order
+  // changes each Jacobian by about e / r (e the estimate's error, r the range) and each update by
+  // about e^2 / r: second order in the errors. Scaling every noise by s (range sigma, q by s^2,
+  // the initial sigmas) scales e by s, so that difference by s^2, while a bookkeeping fault (a
+  // range dropped, applied twice or with another sigma) changes the estimate in proportion to the
+  // innovations, by s (one range a cycle given a sigma 5 % off: 9.5e-5 m and 5.4e-3 m/s apart, a
+  // tenth of that at s = 0.1). Both runs below use the same draws (seed 9).
+  auto run = [](double scale, double* dp, double* dv, double* err) {
+    Scene s = make_scene(2, 4);
+    Truth truth = initial_truth(s);
+    const double q = scale * scale;
+    std::unique_ptr<Tracker> a, b;
+    ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Joint, q), &a));
+    ASSERT_TRUE(Tracker::create(s.rig, config_for(Method::Comocap, q), &b));
+    start_from(*a, nullptr, s, truth, 0.01 * scale, 0.1 * scale);
+    start_from(*b, nullptr, s, truth, 0.01 * scale, 0.1 * scale);
+    std::mt19937_64 rng(9);
+    for (int f = 1; f <= 50; ++f) {
+      step_truth(&truth, q, 0.01, rng);
+      for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002 * scale, rng)) {
+        a->push_range(m);
+        b->push_range(m);
+      }
+      a->advance(f * 0.01);
+      b->advance(f * 0.01);
     }
-    a->advance(f * 0.01);
-    b->advance(f * 0.01);
-  }
-  EXPECT_LT((a->state() - b->state()).cwiseAbs().maxCoeff(), 1e-3);  // relinearisation order only
+    *dp = *dv = *err = 0;
+    for (size_t i = 0; i < truth.p.size(); ++i) {
+      const Eigen::Index o = 6 * static_cast<Eigen::Index>(i);
+      *dp = std::max(*dp, (a->state() - b->state()).segment<3>(o).cwiseAbs().maxCoeff());
+      *dv = std::max(*dv, (a->state() - b->state()).segment<3>(o + 3).cwiseAbs().maxCoeff());
+      *err = std::max(*err, (a->state().segment<3>(o) - truth.p[i]).cwiseAbs().maxCoeff());
+    }
+    std::printf("noise scale %g: max |joint - comocap| %.3g m, %.3g m/s; joint's max position error %.3g m\n", scale, *dp,
+                *dv, *err);
+  };
+  double dp = 0, dv = 0, err = 0, dp_small = 0, dv_small = 0, err_small = 0;
+  run(1.0, &dp, &dv, &err);
+  run(0.1, &dp_small, &dv_small, &err_small);
+  // Sigma 2 mm: the error reaches e = 2.6 mm, so e^2 / (1 m) = 7e-6 m; measured 6.6e-6 m and
+  // 1.6e-4 m/s (the velocity follows the position by the filter's velocity-to-position gain ratio,
+  // about 25 /s here). Bounds three times that.
+  ASSERT_LT(err, 0.005);
+  EXPECT_LT(dp, 2e-5);
+  EXPECT_LT(dv, 5e-4);
+  // Second order: a tenth of the noise, about a hundredth of the difference (measured 1/190 and
+  // 1/80); a first-order fault would give a tenth. The bound is between: 1/30.
+  EXPECT_LT(dp_small, dp / 30);
+  EXPECT_LT(dv_small, dv / 30);
 }
 
 // ---- consistency ------------------------------------------------------------------------------
