@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -90,6 +91,29 @@ TEST_F(Cli, PaperFromCsvWritesEveryKey) {
   EXPECT_EQ(j["frames"].get<int>(), 121);
   EXPECT_EQ(j["seed"].get<int>(), 5);
   EXPECT_EQ(j["alignment_shift_m"].get<double>(), 0.0);
+  // The accuracy against the physical limit. pcrlb is the posterior CRLB of the filter's own PV
+  // model (q = 10 and the tracker's prior), every range linearised at the truth: the covariance an
+  // efficient EKF with all 22 ranges of a cycle reaches, as comocap and joint use them. The truth
+  // of traj_good.csv moves at constant velocity (no acceleration, which the model's q allows for),
+  // so their error is expected at or a little below it. The RMS over the 61 scored frames of 4
+  // transceivers still varies with the draws: on seeds 1-4 and 6-20, rms / pcrlb was 0.91-1.03
+  // (comocap) and 0.88-1.01 (joint), sd 0.035, so the bound is pcrlb + 15 % (about five sd).
+  // ms-comocap keeps 17 of the 22 ranges, env-only the 16 to anchors (none of the 6 between body
+  // transceivers): with 4 instead of 7 ranges per transceiver the counting estimate is
+  // sqrt(7/4) = 1.32 x; on the same seeds they gave 1.00-1.19 and 1.19-1.38 x pcrlb (sd 0.05),
+  // bounds 1.35 and 1.5 x. Dropping the ranges between body transceivers from comocap (the env-only
+  // figure, 1.22 x on this seed) fails the first bound. Measured on seed 5 (pcrlb 2.735 mm, the
+  // same in the Release and the -O1 build): comocap 2.592, joint 2.549, ms-comocap 2.987,
+  // env-only 3.333 mm.
+  const double pcrlb = j["pcrlb_rms_mm"].get<double>();
+  // The posterior bound has the prior and every earlier cycle besides one cycle's ranges: below the
+  // snapshot bound (3.135 mm) frame by frame, and no null modes in this geometry.
+  EXPECT_EQ(j["crlb_null_modes"].get<int>(), 0);
+  EXPECT_LT(pcrlb, j["crlb_rms_mm"].get<double>());
+  const std::map<std::string, double> bound = {{"comocap", 1.15}, {"joint", 1.15}, {"ms-comocap", 1.35}, {"env-only", 1.5}};
+  for (const auto& [m, k] : bound) EXPECT_LT(j["methods"][m]["rms_mm"].get<double>(), k * pcrlb) << m;
+  // env-only uses a subset of joint's ranges: clearly worse (1.28-1.42 x joint on the seeds above).
+  EXPECT_GT(j["methods"]["env-only"]["rms_mm"].get<double>(), 1.1 * j["methods"]["joint"]["rms_mm"].get<double>());
   for (const char* m : {"comocap", "ms-comocap", "env-only", "joint"}) {
     const auto& jm = j["methods"][m];
     for (const char* k : {"rms_mm", "shape_rms_mm", "wrist_rms_mm", "rel_wrist_rms_mm_near", "measurements_per_cycle",
@@ -98,7 +122,6 @@ TEST_F(Cli, PaperFromCsvWritesEveryKey) {
                           "headset_occluded_shape_rms_mm", "headset_occluded_rel_wrist_rms_mm_near"}) {
       EXPECT_TRUE(jm.contains(k)) << m << "." << k;
     }
-    EXPECT_LT(jm["rms_mm"].get<double>(), 10.0) << m;
   }
 }
 
