@@ -1,9 +1,11 @@
 // The io commands of the `comocap` tool, run as a user runs them (skipped when the tool has not
 // been built in this build tree).
+#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -30,6 +32,19 @@ int run(const std::string& args) {
 nlohmann::json load(const std::string& path) {
   std::ifstream in(path);
   return nlohmann::json::parse(in, nullptr, false);
+}
+
+// The RMS position error the tracker's own covariance predicts at the end of a replay:
+// sqrt(mean over transceivers of trace P), from the "sigma" (sqrt(trace P / 3)) of each estimate.
+double predicted_rms(const nlohmann::json& j) {
+  double sum = 0;
+  int n = 0;
+  for (const auto& e : j["estimates"]) {
+    if (!e["initialised"].get<bool>()) continue;
+    sum += 3.0 * e["sigma"].get<double>() * e["sigma"].get<double>();
+    ++n;
+  }
+  return n ? std::sqrt(sum / n) : NAN;
 }
 
 class Cli : public ::testing::Test {
@@ -73,7 +88,33 @@ TEST_F(Cli, ReplayReportsErrorAgainstTruthAndIsRepeatable) {
   EXPECT_EQ(ja["steps"].get<size_t>(), 120u);
   ASSERT_TRUE(ja.contains("truth"));
   EXPECT_GT(ja["truth"]["samples"].get<size_t>(), 600u);
-  EXPECT_LT(ja["truth"]["rms_m"].get<double>(), 0.02);
+  // The synthetic paths are smooth (accelerations well under what the tracker's q = 10 allows) and
+  // the covariance reaches its steady state within a few of the 120 frames, so the RMS over the
+  // run is at most what the final covariance predicts, about 2.7 mm for 2 mm ranges. On session
+  // seeds 2-20 the ratio was 0.90-0.98 (seed 1, this one: 2.56 mm, 0.93); the bound is 1.1.
+  // The covariance itself is bounded by physics: with the body ranges, the earlier frames and the
+  // prior the tracker knows at least what the last frame's four anchor ranges alone say, so the
+  // prediction is below their Cramer-Rao bound, sigma^2 trace (H^T H)^-1 per transceiver (measured
+  // 2.7 mm against 4.0 mm).
+  const SyntheticConfig config;
+  SyntheticSession s(config);
+  double crlb_sq = 0;
+  for (size_t i = 0; i < s.body_ids().size(); ++i) {
+    const Vec3 p = s.position(i, s.frame_time(120));
+    Mat3 fisher = Mat3::Zero();
+    for (const auto& tr : s.rig().transceivers()) {
+      if (!tr.is_environment()) continue;
+      const Vec3 h = (p - tr.position).normalized();
+      fisher += h * h.transpose() / (config.sigma * config.sigma);
+    }
+    crlb_sq += fisher.ldlt().solve(Mat3::Identity()).trace();
+  }
+  const double predicted = predicted_rms(ja);
+  const double crlb = std::sqrt(crlb_sq / static_cast<double>(s.body_ids().size()));
+  std::printf("replay: rms %.2f mm, covariance predicts %.2f mm, anchor-only bound %.2f mm\n",
+              1000 * ja["truth"]["rms_m"].get<double>(), 1000 * predicted, 1000 * crlb);
+  EXPECT_LT(predicted, crlb);
+  EXPECT_LT(ja["truth"]["rms_m"].get<double>(), 1.1 * predicted);
   EXPECT_EQ(ja["state_crc32"], jb["state_crc32"]);
   EXPECT_EQ(ja["state_crc32"], js["state_crc32"]);  // track of the file = replay, bit for bit
   EXPECT_EQ(js["totals"]["applied"].get<size_t>(), records);
@@ -110,7 +151,15 @@ TEST_F(Cli, SimulatedStreamTrackedLiveEqualsItsRecording) {
   EXPECT_EQ(jl["totals"]["applied"], jr["applied"]);
   EXPECT_EQ(jl["totals"]["late"].get<int>(), 0);
   EXPECT_EQ(jl["state_crc32"], jr["state_crc32"]);
-  EXPECT_LT(jr["truth"]["rms_m"].get<double>(), 0.02);
+  // Tracked against the truth. The start (multilateration at the first frame, errors up to 2.5 cm)
+  // is part of the 0.5 s, so the RMS is above what the final covariance predicts (1.6 mm): 1.04-1.18
+  // times it on sim seeds 2-20 (1.07 on this one, seed 1); the bound is 1.3. The median error is not
+  // moved by the start: for a consistent covariance |e| / sigma per axis is chi with 3 degrees
+  // of freedom, median 1.538, i.e. 0.888 x the predicted RMS (0.79-0.85 x measured on those seeds);
+  // the bound is 1.0 x. The truth compared a frame late gives 6.0 and 4.8 x: both fail.
+  const double predicted = predicted_rms(jr);
+  EXPECT_LT(jr["truth"]["rms_m"].get<double>(), 1.3 * predicted);
+  EXPECT_LT(jr["truth"]["p50_m"].get<double>(), 1.0 * predicted);
   for (const auto& p : {rig, rec, err, live, replay}) std::remove(p.c_str());
 }
 
