@@ -45,11 +45,14 @@ struct Fixture {
       if (is_mpjpe_joint(j)) { sum += (s.world().position[j] - truth[j]).norm(); ++n; }
     return sum / n;
   }
-  // Calibrates on the first second (every 4th frame, frame 0 is the T-pose).
+  // Calibrates on the first second (every 4th frame, frame 0 is the T-pose): frames 0-116. A test
+  // that calibrates scores frames kFirstScored and later only, never a frame the body was fitted on.
+  static constexpr int kCalibrationEnd = 120;
+  static constexpr int kFirstScored = kCalibrationEnd;
   Status calibrate(PersonSolver* solver) {
     std::vector<Observation> window;
     int n = 0;
-    for (int f = 0; f < 120; f += 4, ++n) {
+    for (int f = 0; f < kCalibrationEnd; f += 4, ++n) {
       const auto o = observe(f);
       window.insert(window.end(), o.begin(), o.end());
     }
@@ -59,23 +62,40 @@ struct Fixture {
 
 double bone_length(const Shape& s, int j) { return s.bone[j].norm(); }
 
+// The joints a joint-centred site sits on (shoulders, elbows, wrists, knees, ankles).
+constexpr int kInstrumented[] = {kLeftUpperArm, kLeftLowerArm, kLeftHand, kRightUpperArm, kRightLowerArm,
+                                 kRightHand, kLeftLowerLeg, kLeftFoot, kRightLowerLeg, kRightFoot};
+
+// The input of these tests is noise-free (the observations are the clip's own site positions; the
+// 1 mm in their covariance is a weight, not noise), so what is left at an observed joint is the
+// fit's bias: a site yields to the priors until its whitened residual balances them, about
+// sigma_eff^2 x (prior gradient) / lever, with sigma_eff = sqrt(1^2 + 4^2) mm (covariance plus
+// the solver's skin term). For an elbow 0.2 rad off its hinge axis (prior sigma 0.25 rad) over a
+// 0.25 m forearm that is 0.2 mm; a chain of joints adds a few of these. With the exact body, every
+// frame of 19_01 (not asserted below) gave at most 0.5 mm at the wrists, 0.9 at the elbows, 1.6
+// at the ankles, 1.7 at the shoulders and 2.2 at the knees: the bound is 3 mm. The joints no site
+// sits on (hips and hip joints, spine, neck, head) follow the priors, 1-4 cm off: they are in the
+// mean per-joint error only.
+constexpr double kObservedJointBias = 0.003;
+
 TEST(PersonSolver, ExactBodyRecoversBvhPosesJointByJoint) {
   Fixture fx("18_01.bvh");
   PersonSolver solver(fx.sites);
   solver.set_calibration(fx.ref.rest_shape(), fx.sites);
   double sum = 0;
+  std::array<Vec3, kJointCount> truth;
   for (int f = 1; f < fx.clip.frames; ++f) {
     const auto obs = fx.observe(f);
     ASSERT_TRUE(solver.solve(obs.data()));
     sum += fx.mpjpe(solver, f);
+    // Every frame, joint by joint: the instrumented joints within the fit's bias (measured here at
+    // most 1.8 mm, at the left knee).
+    fx.ref.joint_positions(f, &truth);
+    for (int j : kInstrumented)
+      ASSERT_LT((solver.world().position[j] - truth[j]).norm(), kObservedJointBias) << "frame " << f << " " << joint_info(j).name;
   }
+  // Over the 17 joints, the unobserved ones included (3.35 mm here, 3.07 mm on 19_01).
   EXPECT_LT(sum / (fx.clip.frames - 1), 0.006);
-  // A known pose (frame 124, the handshake) joint by joint: the instrumented joints within 5 mm.
-  std::array<Vec3, kJointCount> truth;
-  fx.ref.joint_positions(fx.clip.frames - 1, &truth);
-  for (int j : {kLeftUpperArm, kLeftLowerArm, kLeftHand, kRightUpperArm, kRightLowerArm, kRightHand, kLeftLowerLeg,
-                kLeftFoot, kRightLowerLeg, kRightFoot})
-    EXPECT_LT((solver.world().position[j] - truth[j]).norm(), 0.005) << joint_info(j).name;
 }
 
 TEST(PersonSolver, CalibratedBodyTracksBothSubjects) {
@@ -83,7 +103,11 @@ TEST(PersonSolver, CalibratedBodyTracksBothSubjects) {
     Fixture fx(file);
     PersonSolver solver(fx.sites);
     ASSERT_TRUE(fx.calibrate(&solver));
-    // Limb lengths from calibration within 1.5 cm of the clip's own.
+    // Limb lengths from calibration within 1.5 cm of the clip's own (measured up to 12.8 mm, at the
+    // upper arm of 18_01). Not a noise figure: in a first second of nearly straight limbs where the
+    // elbow and knee sit along the limb is weakly observable (the sites there have offsets to fit
+    // too), so calibration can move length from one bone to the next: the upper arm plus the forearm
+    // (shoulder and wrist sites at joint centres) is off by at most 2.9 mm on either clip.
     const Shape truth = fx.ref.rest_shape();
     for (int j : {kLeftLowerArm, kLeftHand, kRightLowerArm, kRightHand, kLeftLowerLeg, kLeftFoot, kRightLowerLeg, kRightFoot})
       EXPECT_NEAR(bone_length(solver.shape(), j), bone_length(truth, j), 0.015) << file << " " << joint_info(j).name;
@@ -91,16 +115,20 @@ TEST(PersonSolver, CalibratedBodyTracksBothSubjects) {
     double sum = 0;
     int frames = 0;
     std::array<Vec3, kJointCount> joints;
-    for (int f = 1; f < fx.clip.frames; ++f) {
+    for (int f = Fixture::kFirstScored; f < fx.clip.frames; ++f) {  // after the calibration window
       const auto obs = fx.observe(f);
       ASSERT_TRUE(solver.solve(obs.data()));
       sum += fx.mpjpe(solver, f);
       ++frames;
       fx.ref.joint_positions(f, &joints);
-      // Wrists and ankles carry transceivers at their centres: within 1 cm every frame.
+      // Wrists and ankles carry transceivers at their centres, and nothing beyond them competes for
+      // the site: the fit's bias plus the calibrated offset, whose prior is 5 mm (measured at most
+      // 1.8 mm on 18_01, 1.2 mm on 19_01). Within 5 mm every frame.
       for (int j : {kLeftHand, kRightHand, kLeftFoot, kRightFoot})
-        ASSERT_LT((solver.world().position[j] - joints[j]).norm(), 0.01) << file << " frame " << f << " " << joint_info(j).name;
+        ASSERT_LT((solver.world().position[j] - joints[j]).norm(), 0.005) << file << " frame " << f << " " << joint_info(j).name;
     }
+    // Over the 17 joints (6.1 mm on 18_01, 12.0 mm on 19_01): the unobserved joints (shoulder
+    // girdle, hip joints, neck, head, 1-8 cm off at worst) sit where the calibrated shape puts them.
     EXPECT_LT(sum / frames, 0.015) << file;
   }
 }
@@ -121,8 +149,9 @@ TEST(PersonSolver, MissingAndUncertainTransceiversKeepThePosePlausible) {
     EXPECT_EQ(solver.observed_sites(), (f > 100 && f < 160) ? 11 : 13);
     ASSERT_TRUE(solver.world().position[kLeftHand].allFinite());
     fx.ref.joint_positions(f, &truth);
-    // Other joints stay accurate; the unobserved hand and knee stay near where they were.
-    EXPECT_LT((solver.world().position[kRightHand] - truth[kRightHand]).norm(), 0.01) << f;
+    // Other joints stay accurate (the right wrist within the fit's bias: measured 0.37 mm, as with
+    // nothing missing); the unobserved hand and knee stay near where they were.
+    EXPECT_LT((solver.world().position[kRightHand] - truth[kRightHand]).norm(), kObservedJointBias) << f;
     EXPECT_LT((solver.world().position[kLeftHand] - truth[kLeftHand]).norm(), 0.15) << f;
     EXPECT_LT((solver.world().position[kRightLowerLeg] - truth[kRightLowerLeg]).norm(), 0.10) << f;
   }
@@ -153,13 +182,14 @@ TEST(PersonSolver, DefaultPlacementTracksWithinItsObservability) {
   ASSERT_TRUE(fx.calibrate(&solver));
   solver.set_pose(solver.pose());
   double sum = 0;
-  for (int f = 1; f < fx.clip.frames; ++f) {
+  int frames = 0;
+  for (int f = Fixture::kFirstScored; f < fx.clip.frames; ++f, ++frames) {  // after the calibration window
     const auto obs = fx.observe(f);
     ASSERT_TRUE(solver.solve(obs.data()));
     sum += fx.mpjpe(solver, f);
   }
-  std::printf("default placement mpjpe %.2f mm\n", 1000 * sum / (fx.clip.frames - 1));
-  EXPECT_LT(sum / (fx.clip.frames - 1), 0.020);
+  std::printf("default placement mpjpe %.2f mm\n", 1000 * sum / frames);
+  EXPECT_LT(sum / frames, 0.020);  // 13.6 mm (16.7 mm on 19_01)
 }
 
 TEST(PersonSolver, PlacementWithAJointThatIsNotHumanoidIsRefused) {
