@@ -292,7 +292,10 @@ TEST(IoApi, UdpSourceOnLoopbackFeedsTheTracker) {
   EXPECT_EQ(st.initialised, 1);
   double p[3];
   scene.truth(0, 30 / kRate, p);
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(st.position[a], p[a], 0.05);
+  // Each range is off by 1 mm x sin(a phase that jumps by 13 rad a frame): RMS 0.71 mm, 0.35 x the
+  // 2 mm the tracker is told, so the error is expected near 0.35 of the tracker's own sd per axis
+  // (measured 0.47, 0.21, 0.36 sd: 0.7, 0.6, 0.5 mm). Within 1.5 sd per axis, four times that.
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(st.position[a], p[a], 1.5 * std::sqrt(st.position_covariance[4 * a])) << a;
   comocap_source_destroy(s);
   comocap_tracker_destroy(t);
 }

@@ -40,7 +40,7 @@ TEST(SimApi, HandshakeScenarioDrivesATracker) {
   std::vector<comocap_sim_truth> truth(26);
   for (auto& t : truth) t = COMOCAP_SIM_TRUTH_INIT;
   double t = -1;
-  double sq = 0;
+  double sq = 0, predicted_sq = 0;
   int scored = 0;
   for (int k = 0; k < 120; ++k) {
     ASSERT_EQ(comocap_sim_scenario_step(s, &t), COMOCAP_SUCCESS);
@@ -61,12 +61,19 @@ TEST(SimApi, HandshakeScenarioDrivesATracker) {
       comocap_transceiver_state st = COMOCAP_TRANSCEIVER_STATE_INIT;
       ASSERT_EQ(comocap_tracker_get_state(tracker, tr.transceiver_id, &st), COMOCAP_SUCCESS);
       for (int a = 0; a < 3; ++a) sq += (st.position[a] - tr.position[a]) * (st.position[a] - tr.position[a]);
+      predicted_sq += st.position_covariance[0] + st.position_covariance[4] + st.position_covariance[8];
       ++scored;
     }
   }
   EXPECT_NEAR(t, 119.0 / 120.0, 1e-12);
   ASSERT_GT(scored, 0);
-  EXPECT_LT(std::sqrt(sq / scored), 0.005);  // a few mm with sigma 2 mm
+  // The error against what the tracker's own covariance predicts over the same samples (trace P):
+  // 1.72 mm against 1.60 mm on this seed (1); 1.00-1.09 x on seeds 2-20, so the bound is 1.25 x.
+  // The prediction itself is below sqrt(3) x sigma (3.5 mm): each transceiver has 29 ranges of
+  // 2 mm a cycle (4 anchors, 25 other transceivers), averaged over cycles by the motion model.
+  const double rms = std::sqrt(sq / scored), predicted = std::sqrt(predicted_sq / scored);
+  EXPECT_LT(predicted, std::sqrt(3.0) * o.noise_sigma);
+  EXPECT_LT(rms, 1.25 * predicted);
 
   // Joints: the BVH skeleton with its end sites.
   uint32_t nj = 0;

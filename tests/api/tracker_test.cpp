@@ -193,18 +193,28 @@ TEST(CApi, TracksAndReportsRelativePositions) {
         << comocap_tracker_last_error(t);
     ASSERT_EQ(comocap_tracker_advance(t, f * 0.01), COMOCAP_SUCCESS);
   }
-  comocap_transceiver_state s = COMOCAP_TRANSCEIVER_STATE_INIT;
-  ASSERT_EQ(comocap_tracker_get_state(t, 201, &s), COMOCAP_SUCCESS);
+  // Noise-free ranges of a static pose: the multilateration start is exact and every update
+  // agrees with it (zero innovation at the truth), so what is left is the double rounding of
+  // ranges of up to 5 m, about 1e-15 m, which the exact updates do not accumulate (measured 3e-16 m at
+  // every transceiver). One single-precision step anywhere (a range, the state, a gain) would leave
+  // about 1e-7 m. The bound, 1e-9 m, is between, with room for other compilers (FMA contraction).
+  constexpr double kRounding = 1e-9;
+  for (int u = 0; u < 2; ++u) {
+    for (int k = 0; k < 3; ++k) {
+      comocap_transceiver_state st = COMOCAP_TRANSCEIVER_STATE_INIT;
+      ASSERT_EQ(comocap_tracker_get_state(t, static_cast<uint32_t>((u + 1) * 100 + k), &st), COMOCAP_SUCCESS);
+      double x[3];
+      truth(u, k, x);
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(st.position[a], x[a], kRounding) << u << " " << k << " " << a;
+    }
+  }
   double p[3];
   truth(1, 1, p);
-  // Noise-free ranges of a static pose: the multilateration start is exact and every update
-  // agrees with it, so what is left is rounding and linearisation (micrometres, not millimetres).
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.position[a], p[a], 1e-5);
   comocap_relative_position r = COMOCAP_RELATIVE_POSITION_INIT;
   ASSERT_EQ(comocap_tracker_get_relative(t, 100, 201, &r), COMOCAP_SUCCESS);
   double q[3];
   truth(0, 0, q);
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(r.offset[a], p[a] - q[a], 1e-5);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(r.offset[a], p[a] - q[a], kRounding);
   EXPECT_GT(r.covariance[0], 0.0);
   EXPECT_EQ(r.covariance[1], r.covariance[3]);
   comocap_user_status us = COMOCAP_USER_STATUS_INIT;
