@@ -777,7 +777,7 @@ const comocap::tool::Register kBenchStress(
       sub.add_flag("--quick", a->quick, "one seed, the CMU pair and one 3 s two-walker case");
       sub.add_option("--seeds", a->seeds, "seeds per motion (from --first-seed)");
       sub.add_option("--first-seed", a->first_seed, "the first seed");
-      sub.add_option("--env", a->env, "paper2, room4, room8 or a JSON layout file");
+      sub.add_option("--env", a->env, "room4, room8 or a JSON layout file (four or more room transceivers: the tracker multilaterates its start)");
       sub.add_option("--noise-mm", a->noise_mm, "range noise sigma (mm)");
       sub.add_option("--placement", a->placement, "JSON placement for the CMU pair (default: 8 upper-body sites)");
       sub.add_flag("--truth-trace", a->truth_trace, "add every case's truth per frame and its clean capture frames to the JSON");
