@@ -2,6 +2,7 @@
 // structure is timed against a dense version of the same structure and method (dense_baseline.hpp)
 // in the same run, and the two are checked to give the same estimates; structures are compared
 // with each other only next to their accuracy. Not a timed test: it prints what it measured.
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -81,7 +82,8 @@ struct RunResult {
   double realtime_factor = 0, measurements_per_s = 0, rms_mm = 0;
   double wall_s = 0, simulated_s = 0;
   double kept_share = 1.0;   // ranges used / (used + deselected); tracker only
-  double gated_share = 0.0;  // ranges gated / ranges offered; tracker only
+  double gated_share = 0.0;  // ranges gated / ranges offered (the baseline: / ranges it was given)
+  double gated_share_to_snapshot = 0.0;  // the same over the cycles up to the snapshot; tracker only
   int cycles = 0;
   std::vector<Eigen::VectorXd> estimates;  // per cycle
   std::vector<double> cycle_sq;            // per cycle: squared position errors summed (m^2), NaN before scoring
@@ -152,16 +154,22 @@ RunResult run_fast(const Workload& w, Variant v, double wall_budget_s, int snaps
                    double selection_fraction = 2.0 / 3.0) {
   const Room room = make_room(w.users, w.anchors);
   TrackerRun run{started_tracker(room, tracker_config(w, v, threads, selection_fraction))};
-  double used = 0.0, deselected = 0.0, gated = 0.0, offered = 0.0;
+  double used = 0.0, deselected = 0.0, gated = 0.0, offered = 0.0, gated_early = 0.0, offered_early = 0.0;
+  int cycle = 0;
   RunResult r = drive(w, room, run, workload_cycles(w), wall_budget_s, snapshot, [&] {
     const filter::StepDiagnostics& d = run.t->diagnostics();
     used += static_cast<double>(d.used);
     deselected += static_cast<double>(d.deselected);
     gated += static_cast<double>(d.gated);
     offered += static_cast<double>(d.offered);
+    if (cycle++ <= snapshot) {
+      gated_early += static_cast<double>(d.gated);
+      offered_early += static_cast<double>(d.offered);
+    }
   });
   r.kept_share = used / std::max(1.0, used + deselected);
   r.gated_share = gated / std::max(1.0, offered);
+  r.gated_share_to_snapshot = gated_early / std::max(1.0, offered_early);
   return r;
 }
 
@@ -172,7 +180,20 @@ RunResult run_dense(const Workload& w, Variant v, int cycles, std::string* descr
   truth_at(room, 0.0, &p);  // started as started_tracker starts the tracker
   for (size_t i = 0; i < p.size(); ++i) d.set_initial_state(room.body_ids[i], p[i], Vec3::Zero(), 0.01, 0.3);
   *description = d.description();
-  return drive(w, room, d, cycles, 1e30, cycles - 1, [] {});
+  double gated = 0.0, counted = 0.0;
+  RunResult r = drive(w, room, d, cycles, 1e30, cycles - 1, [&] {
+    gated += static_cast<double>(d.counts().gated);
+    counted += static_cast<double>(d.counts().used + d.counts().gated + d.counts().deselected);
+  });
+  r.gated_share = gated / std::max(1.0, counted);
+  return r;
+}
+
+// The smallest eigenvalue of a covariance (negative: it is not one any more); NaN when empty.
+double min_eigenvalue(const Eigen::MatrixXd& P) {
+  if (P.size() == 0) return std::nan("");
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P, Eigen::EigenvaluesOnly);
+  return es.eigenvalues()(0);
 }
 
 // Largest difference between the two runs' positions over the cycles both ran (m), and between
@@ -269,14 +290,16 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
     for (Variant v : order) {
       RunResult r = run_fast(w, v, 60.0, skip_dense ? -1 : baseline_cycles - 1);
       // A filter that has lost track gates most of its ranges and skips their updates: its time
-      // is not the method's, so it gets no baseline and no speed-up, only its error.
+      // is not the method's, so it gets no speed-up, only its error (and its baseline's, to show
+      // that the method diverges, not the code).
       const bool diverged = lost_track(r);
-      const bool with_dense = !skip_dense && !diverged;
+      const bool with_dense = !skip_dense;
       RunResult dense;
-      std::string description = skip_dense ? "not run (--skip-dense)" : "not run: the filter diverged";
+      std::string description = "not run (--skip-dense)";
       if (with_dense) dense = run_dense(w, v, baseline_cycles, &description);
       const Agreement agree = with_dense ? agreement(r, dense) : Agreement();
       const double dense_us = with_dense ? dense.cycle_us_median : std::nan("");
+      const double min_eig = min_eigenvalue(r.snapshot_covariance), dense_min_eig = min_eigenvalue(dense.snapshot_covariance);
       const double vs_joint = joint ? rms_between(r, *joint) : (v.method == Method::Joint ? 0.0 : std::nan(""));
       const std::string structure = structure_name(v.method, v.structure);
       nlohmann::json j{{"name", w.name},
@@ -295,7 +318,11 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
                        {"dense_cycle_us_quartiles", with_dense ? nlohmann::json({dense.cycle_us_p25, dense.cycle_us_p75}) : nlohmann::json(nullptr)},
                        {"dense_cycles_measured", with_dense ? dense.cycles : 0},
                        {"dense_rms_mm", number_or_null(with_dense ? dense.rms_mm : std::nan(""))},
-                       {"speedup_vs_dense", number_or_null(dense_us / r.cycle_us_median)},
+                       {"gated_share_over_dense_cycles", number_or_null(with_dense ? r.gated_share_to_snapshot : std::nan(""))},
+                       {"dense_gated_share", number_or_null(with_dense ? dense.gated_share : std::nan(""))},
+                       {"speedup_vs_dense", number_or_null(diverged ? std::nan("") : dense_us / r.cycle_us_median)},
+                       {"covariance_min_eigenvalue", number_or_null(min_eig)},        // at the last baseline cycle
+                       {"dense_covariance_min_eigenvalue", number_or_null(dense_min_eig)},
                        {"agreement", {{"cycles_compared", agree.cycles},
                                       {"max_position_diff_m", number_or_null(agree.position_m)},
                                       {"covariance_diff_rel", number_or_null(agree.covariance_rel)}}},
@@ -305,9 +332,15 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
                        {"rms_ratio_to_joint", number_or_null(joint ? r.rms_mm / joint->rms_mm : (v.method == Method::Joint ? 1.0 : std::nan("")))}};
       out["workloads"].push_back(j);
       if (diverged) {
-        std::printf("%-8s %-22s %5d %8.0f %10.1f %6d  DIVERGED: %.0f %% of the ranges gated, rms %.4g mm; no baseline\n",
-                    w.name.c_str(), variant_label(v).c_str(), w.users, r.measurements_per_s, r.cycle_us_median, r.cycles,
-                    100.0 * r.gated_share, r.rms_mm);
+        std::printf("%-8s %-22s %5d %8.0f %10.1f %6d  DIVERGED: %.0f %% of the ranges gated, rms %.4g mm, no speed-up", w.name.c_str(),
+                    variant_label(v).c_str(), w.users, r.measurements_per_s, r.cycle_us_median, r.cycles, 100.0 * r.gated_share,
+                    r.rms_mm);
+        if (with_dense) {
+          std::printf("; over the baseline's %d cycles %.1f %% gated (baseline %.1f %%), smallest covariance eigenvalue then %.3g "
+                      "(baseline %.3g)",
+                      dense.cycles, 100.0 * r.gated_share_to_snapshot, 100.0 * dense.gated_share, min_eig, dense_min_eig);
+        }
+        std::printf("\n");
       } else {
         std::printf("%-8s %-22s %5d %8.0f %10.1f %6d %11.0f %6d %8.1f %9.2f %8.3f %8.3f %9.3f %10.1e\n", w.name.c_str(),
                     variant_label(v).c_str(), w.users, r.measurements_per_s, r.cycle_us_median, r.cycles, dense_us,
