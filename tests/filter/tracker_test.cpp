@@ -396,10 +396,11 @@ TEST(Decoupled, CloseToJointOnTwoUsers) {
 
 // ---- observability -----------------------------------------------------------------------------
 
-uint32_t run_and_flags(Method method, int anchors, bool head_fixes, Vec3* axis = nullptr) {
+uint32_t run_and_flags(Method method, int anchors, bool head_fixes, Vec3* axis = nullptr,
+                       Structure structure = Structure::Aggregate) {
   Scene s = make_scene(2, 4, anchors);
   Truth truth = initial_truth(s);
-  TrackerConfig c = config_for(method, 1.0);
+  TrackerConfig c = config_for(method, 1.0, structure);
   std::unique_ptr<Tracker> t;
   EXPECT_TRUE(Tracker::create(s.rig, c, &t));
   start_from(*t, nullptr, s, truth, 0.01, 0.05);
@@ -447,6 +448,84 @@ TEST(Observability, HeadsetFixesRestoreTheRoomFrame) {
   EXPECT_EQ(run_and_flags(Method::Comocap, 1, true) &
                 (COMOCAP_STATUS_ROTATION_UNOBSERVABLE | COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE),
             0u);
+}
+
+// The same flags from the default (decoupled) structure, for every method that keeps users rigid.
+TEST(Observability, DecoupledStructureRaisesTheSameFlags) {
+  for (Method m : {Method::Comocap, Method::MsComocap}) {
+    EXPECT_EQ(run_and_flags(m, 4, false, nullptr, Structure::Decoupled), 0u) << method_name(m);
+    EXPECT_TRUE(run_and_flags(m, 1, false, nullptr, Structure::Decoupled) & COMOCAP_STATUS_ROTATION_UNOBSERVABLE)
+        << method_name(m);
+    Vec3 axis;
+    EXPECT_TRUE(run_and_flags(m, 2, false, &axis, Structure::Decoupled) & COMOCAP_STATUS_ROTATION_UNOBSERVABLE)
+        << method_name(m);
+    const Vec3 line = (Vec3(3, 2.5, -3) - Vec3(-3, 0.2, -3)).normalized();
+    EXPECT_GT(std::abs(axis.dot(line)), 0.99) << method_name(m);
+    EXPECT_EQ(run_and_flags(m, 1, true, nullptr, Structure::Decoupled) &
+                  (COMOCAP_STATUS_ROTATION_UNOBSERVABLE | COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE),
+              0u)
+        << method_name(m);
+  }
+}
+
+// Honest covariance when the room frame is lost: with one anchor (the group may rotate about it)
+// or two (about their line), the truth moving exactly as the PV model says, the reported
+// covariance must cover the error along the modes no measurement observes. Mean 3-D position
+// NEES over the transceivers and frames after the first 0.5 s; 3 is what a consistent filter
+// gives. Bound 9 (the target of the occlusion experiment, docs/paper-experiments.md); without the
+// held modes these runs give hundreds to billions (the filter's own covariance collapses along them).
+// The flag stays raised. Three users of six transceivers, 3 s, q = 1 (metres of drift).
+double occluded_nees(Method method, Structure structure, int anchors, uint64_t seed, uint32_t* flags) {
+  Scene s = make_scene(3, 6, anchors);
+  Truth truth = initial_truth(s);
+  std::unique_ptr<Tracker> t;
+  EXPECT_TRUE(Tracker::create(s.rig, config_for(method, 1.0, structure), &t));
+  std::mt19937_64 rng(seed);
+  // The start: the truth perturbed by the initial sigmas, so that the error is what P says.
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (size_t i = 0; i < s.body_ids.size(); ++i) {
+    const Vec3 dp(n01(rng), n01(rng), n01(rng)), dv(n01(rng), n01(rng), n01(rng));
+    EXPECT_TRUE(t->set_initial_state(s.body_ids[i], truth.p[i] + 0.05 * dp, truth.v[i] + 0.1 * dv, 0.05, 0.1));
+  }
+  double nees = 0.0;
+  long n = 0;
+  for (int f = 1; f <= 300; ++f) {
+    step_truth(&truth, 1.0, 0.01, rng);
+    for (const auto& m : all_ranges(s, truth, f * 0.01, 0.002, rng)) t->push_range(m);
+    t->advance(f * 0.01);
+    if (f <= 50) continue;
+    for (size_t i = 0; i < s.body_ids.size(); ++i) {
+      TransceiverEstimate e;
+      EXPECT_TRUE(t->estimate(s.body_ids[i], &e));
+      const Vec3 err = e.position - truth.p[i];
+      nees += err.dot(e.covariance.llt().solve(err));
+      ++n;
+    }
+  }
+  *flags = t->user_status(1).flags;
+  return nees / static_cast<double>(n);
+}
+
+TEST(Observability, CovarianceCoversTheErrorAlongUnobservableModes) {
+  struct Case {
+    Method method;
+    Structure structure;
+  };
+  // (comocap in the aggregate structure is left out: with three users it diverges whatever the
+  // anchors, its dropped reference-reference blocks leave P indefinite; docs/filter.md.)
+  for (const Case c : {Case{Method::Comocap, Structure::Decoupled}, Case{Method::MsComocap, Structure::Decoupled},
+                       Case{Method::Joint, Structure::Aggregate}}) {
+    for (int anchors : {1, 2}) {
+      for (uint64_t seed : {11u, 12u}) {
+        uint32_t flags = 0;
+        const double nees = occluded_nees(c.method, c.structure, anchors, seed, &flags);
+        const char* structure = c.structure == Structure::Decoupled ? "decoupled" : "aggregate";
+        EXPECT_LT(nees, 9.0) << method_name(c.method) << " " << structure << ", " << anchors << " anchors, seed " << seed;
+        EXPECT_TRUE(flags & (COMOCAP_STATUS_ROTATION_UNOBSERVABLE | COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE))
+            << method_name(c.method) << " " << structure << ", " << anchors << " anchors";
+      }
+    }
+  }
 }
 
 // ---- initialisation and ordering -----------------------------------------------------------------

@@ -31,6 +31,7 @@ void ObservabilityMonitor::reset(size_t users, const std::vector<int>& body_user
   nis_avg_.assign(users, 1.0);
   gated_avg_.assign(users, 0.0);
   health_t_.assign(users, 0.0);
+  group_scratch_.assign(users, 0);
 }
 
 double ObservabilityMonitor::decay(double from, double to) const {
@@ -113,43 +114,17 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
 
   // The group: users linked to this one by inter-user ranges within the last few time constants.
   std::vector<unsigned char> in_group(users_, 0);
-  in_group[u] = 1;
-  bool grew = true;
-  while (grew) {
-    grew = false;
-    for (size_t a = 0; a < users_; ++a) {
-      if (!in_group[a]) continue;
-      for (size_t b = 0; b < users_; ++b) {
-        if (!in_group[b] && now - std::max(link_time_[a * users_ + b], link_time_[b * users_ + a]) < 3.0 * tau_) {
-          in_group[b] = 1;
-          grew = true;
-        }
-      }
-    }
-  }
-  Mat6d info = Mat6d::Zero();
-  Vec3 centre = Vec3::Zero();
-  int members = 0;
-  for (size_t a = 0; a < users_; ++a) {
-    if (!in_group[a]) continue;
-    info += user_info_[a].info * decay(user_info_[a].t, now);
-    centre += centroids[a];
-    ++members;
-  }
-  centre /= std::max(members, 1);
-  // Express the twist about the group's centre: [dt; dw] (origin) = T [dt'; dw'] (centre).
-  Mat6d T = Mat6d::Identity();
-  T.block<3, 3>(0, 3) = skew(centre);
-  const Mat6d info_c = T.transpose() * info * T;
-  Eigen::SelfAdjointEigenSolver<Mat6d> es(info_c);
+  mark_group(u, now, in_group.data());
+  Mat6d info_c;
+  Vec3 centre;
+  group_information(in_group.data(), now, centroids, &info_c, &centre);
+  Eigen::SelfAdjointEigenSolver<Mat6d> es;
+  const int k = weak_directions(info_c, &es);
   const double lmin = std::max(es.eigenvalues()(0), 0.0);
   s.weakest_sigma = lmin > 0.0 ? 1.0 / std::sqrt(lmin) : std::numeric_limits<double>::infinity();
-  if (s.weakest_sigma > threshold_) {
+  if (k > 0) {
     // The weak modes N (columns); rotation is unobservable when some weak mode turns the group
     // (its rotation rows are not zero), translation when a pure translation lies in span(N).
-    const double limit = 1.0 / (threshold_ * threshold_);
-    int k = 0;
-    while (k < 6 && es.eigenvalues()(k) < limit) ++k;
     const Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6> N = es.eigenvectors().leftCols(k);
     const Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 6> Nr = N.bottomRows<3>();
     Eigen::JacobiSVD<Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 6>> svd(Nr, Eigen::ComputeFullU);
@@ -163,6 +138,80 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
     if (k > rot_rank) s.flags |= COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE;
   }
   return s;
+}
+
+void ObservabilityMonitor::mark_group(size_t user, double now, unsigned char* in_group) const {
+  in_group[user] = 1;
+  bool grew = true;
+  while (grew) {
+    grew = false;
+    for (size_t a = 0; a < users_; ++a) {
+      if (!in_group[a]) continue;
+      for (size_t b = 0; b < users_; ++b) {
+        if (!in_group[b] && now - std::max(link_time_[a * users_ + b], link_time_[b * users_ + a]) < 3.0 * tau_) {
+          in_group[b] = 1;
+          grew = true;
+        }
+      }
+    }
+  }
+}
+
+void ObservabilityMonitor::group_information(const unsigned char* in_group, double now,
+                                             const std::vector<Vec3>& centroids, Mat6d* info_c,
+                                             Vec3* centre) const {
+  Mat6d info = Mat6d::Zero();
+  Vec3 c = Vec3::Zero();
+  int members = 0;
+  for (size_t a = 0; a < users_; ++a) {
+    if (!in_group[a]) continue;
+    info += user_info_[a].info * decay(user_info_[a].t, now);
+    c += centroids[a];
+    ++members;
+  }
+  c /= std::max(members, 1);
+  // Express the twist about the group's centre: [dt; dw] (origin) = T [dt'; dw'] (centre).
+  Mat6d T = Mat6d::Identity();
+  T.block<3, 3>(0, 3) = skew(c);
+  *info_c = T.transpose() * info * T;
+  *centre = c;
+}
+
+int ObservabilityMonitor::weak_directions(const Mat6d& info_c, Eigen::SelfAdjointEigenSolver<Mat6d>* es) const {
+  es->compute(info_c);
+  const double lmin = std::max(es->eigenvalues()(0), 0.0);
+  const double weakest = lmin > 0.0 ? 1.0 / std::sqrt(lmin) : std::numeric_limits<double>::infinity();
+  if (!(weakest > threshold_)) return 0;
+  const double limit = 1.0 / (threshold_ * threshold_);
+  int k = 0;
+  while (k < 6 && es->eigenvalues()(k) < limit) ++k;
+  return k;
+}
+
+void ObservabilityMonitor::weak_modes(double now, const std::vector<Vec3>& centroids, std::vector<WeakModes>* out) {
+  for (size_t u = 0; u < users_; ++u) (*out)[u] = WeakModes();
+  if (!rigid_) return;
+  unsigned char* in_group = group_scratch_.data();
+  int groups = 0;
+  for (size_t u = 0; u < users_; ++u) {
+    if ((*out)[u].group >= 0) continue;
+    std::fill(group_scratch_.begin(), group_scratch_.end(), 0);
+    mark_group(u, now, in_group);
+    Mat6d info_c;
+    Vec3 centre;
+    group_information(in_group, now, centroids, &info_c, &centre);
+    Eigen::SelfAdjointEigenSolver<Mat6d> es;
+    const int k = weak_directions(info_c, &es);
+    for (size_t v = 0; v < users_; ++v) {
+      if (!in_group[v]) continue;
+      WeakModes& w = (*out)[v];
+      w.group = groups;
+      w.count = k;
+      w.centre = centre;
+      w.basis.leftCols(k) = es.eigenvectors().leftCols(k);
+    }
+    ++groups;
+  }
 }
 
 }  // namespace comocap::filter

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <vector>
 
 #include "core/types.hpp"
@@ -21,6 +22,16 @@
 namespace comocap::filter {
 
 using Mat6d = Eigen::Matrix<double, 6, 6>;
+
+// The weak rigid modes of a group of users (see status()): twists [dt; dw] about a centre, each
+// column a direction in which the anchoring measurements give less than the threshold. A body
+// transceiver at p moving with v moves along a twist by dp = dt + dw x (p - centre), dv = dw x v.
+struct WeakModes {
+  int group = -1;                 // users with the same group label are linked
+  int count = 0;                  // 0: the group's rigid motion is observable
+  Vec3 centre = Vec3::Zero();
+  Eigen::Matrix<double, 6, 6> basis = Eigen::Matrix<double, 6, 6>::Zero();  // columns [0, count)
+};
 
 struct UserStatus {
   uint32_t user_id = 0;
@@ -42,6 +53,10 @@ class ObservabilityMonitor {
   // centroids: per user, the centre of its estimated transceivers; initialised: per body.
   UserStatus status(int user, double now, const std::vector<Vec3>& centroids,
                     const std::vector<unsigned char>& initialised) const;
+  // Every user's group and the group's weak modes, as status() finds them (rigid users only;
+  // otherwise every count is 0). out has one entry per user. No allocation: the scratch is sized
+  // by reset().
+  void weak_modes(double now, const std::vector<Vec3>& centroids, std::vector<WeakModes>* out);
 
  private:
   struct Decayed6 {
@@ -53,6 +68,13 @@ class ObservabilityMonitor {
     double t = 0.0;
   };
   double decay(double from, double to) const;
+  // Marks the users linked to `user` (directly or through others) within 3 tau of now.
+  void mark_group(size_t user, double now, unsigned char* in_group) const;
+  // The group's anchoring information about a twist about its centre (mean of the centroids).
+  void group_information(const unsigned char* in_group, double now, const std::vector<Vec3>& centroids,
+                         Mat6d* info_c, Vec3* centre) const;
+  // The eigenvectors of info_c weaker than the threshold, and their count.
+  int weak_directions(const Mat6d& info_c, Eigen::SelfAdjointEigenSolver<Mat6d>* es) const;
   double decay_single(double from, double to) const;
   // A lone transceiver's information forgets within 0.1 s: the geometry it would gain from its own
   // motion is not to be trusted, since under the PV model with a human-motion q its position
@@ -67,6 +89,7 @@ class ObservabilityMonitor {
   std::vector<Decayed3> body_info_;
   std::vector<double> link_time_;  // [users x users], -inf = never
   std::vector<double> nis_avg_, gated_avg_, health_t_;
+  std::vector<unsigned char> group_scratch_;  // weak_modes(): [users]
   size_t users_ = 0;
 };
 
