@@ -370,7 +370,11 @@ typedef struct comocap_transceiver_state {
   int32_t initialised;         /**< 0 until the filter has a position for it */
   double position[3];          /**< room frame (m) */
   double velocity[3];          /**< room frame (m/s) */
-  double position_covariance[9]; /**< row-major 3x3 */
+  double position_covariance[9]; /**< row-major 3x3 (m^2). While the user's group is flagged
+                                   *  COMOCAP_STATUS_ROTATION_UNOBSERVABLE or _TRANSLATION_UNOBSERVABLE,
+                                   *  it includes the uncertainty the motion model adds along the
+                                   *  unobserved rigid modes since they were lost (docs/filter.md,
+                                   *  "held modes"): metres, after a few seconds without anchors. */
 } comocap_transceiver_state;
 /** Initialises a comocap_transceiver_state: its type tag, next = NULL and the defaults. */
 #define COMOCAP_TRANSCEIVER_STATE_INIT \
