@@ -38,19 +38,7 @@ struct PaperArgs {
   bool headset = false, body_occlusion = false;
 };
 
-int fail(const Status& s) {
-  std::cerr << "comocap bench paper: " << s.message() << "\n";
-  switch (s.code()) {
-    case COMOCAP_ERROR_PARSE:
-    case COMOCAP_ERROR_TRUNCATED:
-    case COMOCAP_ERROR_FILE_IO:
-    case COMOCAP_ERROR_INVALID_ARGUMENT:
-    case COMOCAP_ERROR_NO_ENVIRONMENT:
-      return kExitBadInput;
-    default:
-      return kExitFailure;
-  }
-}
+int fail(const Status& s) { return comocap::tool::exit_for("comocap bench paper", s); }
 
 double finite_or(double v) { return std::isfinite(v) ? v : -1.0; }
 nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }

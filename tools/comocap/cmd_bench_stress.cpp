@@ -77,19 +77,7 @@ struct StressArgs {
   bool quick = false, truth_trace = false;
 };
 
-int fail(const Status& s) {
-  std::cerr << "comocap bench stress: " << s.message() << "\n";
-  switch (s.code()) {
-    case COMOCAP_ERROR_PARSE:
-    case COMOCAP_ERROR_TRUNCATED:
-    case COMOCAP_ERROR_FILE_IO:
-    case COMOCAP_ERROR_INVALID_ARGUMENT:
-    case COMOCAP_ERROR_NO_ENVIRONMENT:
-      return kExitBadInput;
-    default:
-      return kExitFailure;
-  }
-}
+int fail(const Status& s) { return comocap::tool::exit_for("comocap bench stress", s); }
 
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 double get(const json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN; }

@@ -4,8 +4,12 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <iostream>
 #include <string>
 #include <vector>
+
+#include "comocap/comocap.h"
+#include "core/status.hpp"
 
 namespace comocap::tool {
 
@@ -13,6 +17,23 @@ namespace comocap::tool {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitBadInput = 2;
+
+// A failed Status as the command's exit: its message on stderr after the command's name, then
+// kExitBadInput for what the input got wrong (files, arguments, a layout without anchors) and
+// kExitFailure for the rest.
+inline int exit_for(const char* command, const Status& s) {
+  std::cerr << command << ": " << s.message() << "\n";
+  switch (s.code()) {
+    case COMOCAP_ERROR_PARSE:
+    case COMOCAP_ERROR_TRUNCATED:
+    case COMOCAP_ERROR_FILE_IO:
+    case COMOCAP_ERROR_INVALID_ARGUMENT:
+    case COMOCAP_ERROR_NO_ENVIRONMENT:
+      return kExitBadInput;
+    default:
+      return kExitFailure;
+  }
+}
 
 struct Command {
   // Adds the subcommand's options to `sub`; returns the function that runs it after parsing.
