@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Writes the measured tables of docs/paper-experiments.md from `comocap bench paper --json` output.
 
-    scripts/paper_tables.py PAPER_JSON DOC OUT
+    scripts/paper_tables.py PAPER_JSON PAPER2_JSON DOC OUT
 
 Copies DOC to OUT with every block between "<!-- paper table NAME: begin" and
-"<!-- paper table NAME: end -->" replaced by the table NAME rendered from the JSON. Only the
+"<!-- paper table NAME: end -->" replaced by the table NAME rendered from the JSON: "default",
+"occlusion" and "targets" from the default run (room4), "paper2" from `--env paper2`. Only the
 standard library: the figures come from the JSON and nothing here is typed.
 """
 import json
@@ -30,6 +31,11 @@ TABLES = {
         ("rms_mm", f("%.3f")), ("shape_rms_mm", f("%.3f")), ("wrist_rms_mm", f("%.3f")),
         ("rel_wrist_rms_mm_near", f("%.3f")), ("measurements_per_cycle", f("%.1f")),
         ("nees_mean", f("%.2f")),
+    ],
+    "paper2": [
+        ("rms_mm", f("%.1f")), ("shape_rms_mm", f("%.3f")), ("rel_wrist_rms_mm_near", f("%.2f")),
+        ("nees_mean", f("%.2f")), ("flagged_fraction", lambda v, row: "n/a" if v is None else "%.0f %%" % (100 * v)),
+        ("occluded_shape_rms_mm", f("%.3f")), ("headset_occluded_rms_mm", f("%.3f")),
     ],
     "occlusion": [
         ("occluded_rms_mm", f("%.1f")), ("occluded_shape_rms_mm", f("%.3f")),
@@ -94,9 +100,11 @@ def render(name, report):
 
 
 def main():
-    report_path, doc_path, out_path = sys.argv[1:4]
+    report_path, paper2_path, doc_path, out_path = sys.argv[1:5]
     with open(report_path) as fh:
         report = json.load(fh)
+    with open(paper2_path) as fh:
+        paper2 = json.load(fh)
     with open(doc_path) as fh:
         doc = fh.read()
     found = set()
@@ -106,7 +114,8 @@ def main():
         if name not in TABLES and name != "targets":
             sys.exit("%s: unknown paper table %r" % (doc_path, name))
         found.add(name)
-        return match.group(0).split("\n", 1)[0] + "\n" + render(name, report) + match.group(2)
+        source = paper2 if name == "paper2" else report
+        return match.group(0).split("\n", 1)[0] + "\n" + render(name, source) + match.group(2)
 
     doc = re.sub(r"<!-- paper table (\w+): begin[^\n]*\n.*?(<!-- paper table \1: end -->)", replace, doc,
                  flags=re.S)

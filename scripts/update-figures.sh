@@ -1,6 +1,6 @@
 #!/bin/sh
 # Runs the documented commands on a build and writes the measured tables of docs/ from their
-# JSON: docs/paper-experiments.md (`comocap bench paper`, seed 1) and docs/stress.md
+# JSON: docs/paper-experiments.md (`comocap bench paper`, seed 1, and `--env paper2`) and docs/stress.md
 # (`comocap bench stress`, via scripts/update-stress-doc.sh). With --check, writes nothing and
 # fails when a table in docs/ differs from its command's output. Accuracy figures are
 # deterministic for a seed on a given build: the docs name the generic Release build
@@ -13,7 +13,8 @@ build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)
 doc="$root/docs/paper-experiments.md"
 "$build/bin/comocap" bench paper --json "$build/paper.json" > "$build/paper.txt"
-python3 "$root/scripts/paper_tables.py" "$build/paper.json" "$doc" "$build/paper-experiments.md"
+"$build/bin/comocap" bench paper --json "$build/paper2.json" --env paper2 > "$build/paper2.txt"
+python3 "$root/scripts/paper_tables.py" "$build/paper.json" "$build/paper2.json" "$doc" "$build/paper-experiments.md"
 if [ -n "$check" ]; then
   if cmp -s "$build/paper-experiments.md" "$doc"; then echo "docs/paper-experiments.md: tables match the run"; else
     diff "$doc" "$build/paper-experiments.md" >&2 || true
