@@ -538,17 +538,7 @@ void Tracker::choose_reference_users() {
   const size_t k = config_.max_reference_users;
   all_references_ = k == 0 || users <= k + 1;
   if (all_references_) return;
-  for (size_t u = 0; u < users; ++u) {
-    Vec3 c = Vec3::Zero();
-    int n = 0;
-    for (int i = 0; i < user_count_[u]; ++i) {
-      const int b = user_first_[u] + i;
-      if (!initialised_[static_cast<size_t>(b)]) continue;
-      c += x_.segment<3>(6 * b);
-      ++n;
-    }
-    user_centre_[u] = n ? Vec3(c / n) : Vec3::Zero();
-  }
+  user_centroids(&user_centre_);
   for (size_t u = 0; u < users; ++u) {
     user_distance_.clear();
     for (size_t v = 0; v < users; ++v) {

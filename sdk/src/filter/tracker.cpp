@@ -812,10 +812,8 @@ Vec3 apply_twist(const Eigen::Matrix<double, 6, 1>& twist, const Vec3& p) {
 }
 }  // namespace
 
-void Tracker::find_weak_modes() {
-  if (config_.method == Method::EnvOnly) return;
-  const size_t users = user_first_.size();
-  for (size_t v = 0; v < users; ++v) {
+void Tracker::user_centroids(std::vector<Vec3>* out) const {
+  for (size_t v = 0; v < user_first_.size(); ++v) {
     Vec3 c = Vec3::Zero();
     int n = 0;
     for (int k = 0; k < user_count_[v]; ++k) {
@@ -824,8 +822,14 @@ void Tracker::find_weak_modes() {
       c += x_.segment<3>(6 * b);
       ++n;
     }
-    weak_centroid_[v] = n ? Vec3(c / n) : Vec3::Zero();
+    (*out)[v] = n ? Vec3(c / n) : Vec3::Zero();
   }
+}
+
+void Tracker::find_weak_modes() {
+  if (config_.method == Method::EnvOnly) return;
+  const size_t users = user_first_.size();
+  user_centroids(&weak_centroid_);
   monitor_.weak_modes(time_, weak_centroid_, &weak_);
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   for (size_t u = 0; u < users; ++u) {
@@ -1060,16 +1064,7 @@ UserStatus Tracker::user_status(uint32_t user_id) const {
   const int u = rig_.user_index(user_id);
   if (u < 0) return s;
   std::vector<Vec3> centroids(user_first_.size(), Vec3::Zero());
-  for (size_t v = 0; v < user_first_.size(); ++v) {
-    int n = 0;
-    for (int k = 0; k < user_count_[v]; ++k) {
-      const int b = user_first_[v] + k;
-      if (!initialised_[static_cast<size_t>(b)]) continue;
-      centroids[v] += x_.segment<3>(6 * b);
-      ++n;
-    }
-    if (n) centroids[v] /= n;
-  }
+  user_centroids(&centroids);
   s = monitor_.status(u, std::isfinite(time_) ? time_ : 0.0, centroids, initialised_);
   s.user_id = user_id;
   return s;

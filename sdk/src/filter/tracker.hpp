@@ -299,6 +299,9 @@ class Tracker {
   // The filter's own covariance is not inflated (along a curved null mode, metres of linear
   // covariance would break the linearisation of millimetre ranges); estimate() adds this term.
   void find_weak_modes();
+  // Per user the mean of its initialised transceivers' positions (zero when none); out has one
+  // entry per user.
+  void user_centroids(std::vector<Vec3>* out) const;
   void grow_held_modes(double dt);
   Mat3 held_position_covariance(int body) const;
   std::vector<WeakModes> weak_;
