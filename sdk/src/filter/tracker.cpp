@@ -258,7 +258,6 @@ Status Tracker::init_storage() {
                  kUnobservableSigma);
   weak_.assign(users.size(), WeakModes());
   weak_centroid_.assign(users.size(), Vec3::Zero());
-  held_basis_.assign(users.size(), Eigen::Matrix<double, 6, 6>::Zero());
   held_noise_.assign(users.size(), Eigen::Matrix<double, 6, 6>::Zero());
   held_.assign(users.size(), Eigen::Matrix<double, 12, 12>::Zero());
   held_rank_.assign(users.size(), 0);
@@ -867,7 +866,6 @@ void Tracker::find_weak_modes() {
     } else {
       held_[u].setZero();
     }
-    held_basis_[u] = B;
     held_rank_[u] = rank;
     // The PV model's noise on the group's rigid motion: the least-squares twist of independent
     // per-transceiver accelerations of density q has density q A^-1, A = sum_i J_i^T J_i with

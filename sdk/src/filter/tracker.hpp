@@ -294,8 +294,9 @@ class Tracker {
   // The held modes (docs/filter.md, "Honest covariance when the room frame is lost"): while the
   // monitor finds a user's group weakly anchored, the uncertainty the motion model adds along the
   // weak rigid modes since they became weak, which no measurement can take away. Per user: the
-  // weak twist subspace about the room origin (orthonormal columns [0, held_rank_)), and the
-  // covariance of [twist; twist rate] (12 x 12) the PV model gives the group's rigid motion.
+  // rank of its group's weak twist subspace about the room origin (held_rank_), the PV model's
+  // noise density within it (held_noise_), and the covariance of [twist; twist rate] (12 x 12)
+  // that the model gives the group's rigid motion (held_).
   // The filter's own covariance is not inflated (along a curved null mode, metres of linear
   // covariance would break the linearisation of millimetre ranges); estimate() adds this term.
   void find_weak_modes();
@@ -306,7 +307,6 @@ class Tracker {
   Mat3 held_position_covariance(int body) const;
   std::vector<WeakModes> weak_;
   std::vector<Vec3> weak_centroid_;
-  std::vector<Eigen::Matrix<double, 6, 6>> held_basis_;
   std::vector<Eigen::Matrix<double, 6, 6>> held_noise_;  // W (W^T A^-1 W) W^T per user
   std::vector<Eigen::Matrix<double, 12, 12>> held_;
   std::vector<int> held_rank_;
