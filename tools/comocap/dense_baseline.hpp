@@ -51,9 +51,8 @@ struct DenseBaselineConfig {
   double group_window = 0.0;
   uint32_t max_reference_users = 3;  // ms-comocap, decoupled; 0 = all
   // Decoupled: the share of an inter-user range's information each of the two users' filters
-  // takes (kInterWeight of sdk/src/filter/decoupled_step.cpp; the agreement test fails when the
-  // two differ).
-  double inter_weight = 0.7;
+  // takes (the tracker's; the agreement test fails when the two differ).
+  double inter_weight = filter::kDecoupledInterShare;
   // The fields the baseline shares with a tracker's configuration.
   static DenseBaselineConfig like(const filter::TrackerConfig& c);
 };

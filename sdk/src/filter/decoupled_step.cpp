@@ -27,7 +27,6 @@ namespace comocap::filter {
 
 namespace {
 constexpr unsigned char kUsed = 1, kGated = 2, kDeselected = 4, kDeferred = 8;
-constexpr double kInterWeight = 0.7;
 
 // A = L L^T in place (lower triangle); false when A is not positive definite.
 bool cholesky_in_place(Eigen::Ref<Eigen::MatrixXd> a) {
@@ -112,11 +111,9 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
   const Node& far_end = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
   const bool inter = far_end.body >= 0 && same < 0;
   // An inter-user range updates both users' filters, which then share its noise without knowing
-  // it (their later cross-correlation is not kept). Each side takes a share kInterWeight of its
-  // information: 0.5 would never count it twice (the split covariance intersection gives for two
-  // equal halves); 0.7 keeps the NEES inside its 95 % bounds on the consistency tests and the
-  // accuracy within 5 % of the joint EKF on the paper scene (docs/filter.md has both figures).
-  const double w = inter ? kInterWeight / r : 1.0 / r;
+  // it (their later cross-correlation is not kept). Each side takes half of its information, so
+  // the pair counts it once (kDecoupledInterShare; docs/filter.md says what that approximates).
+  const double w = inter ? kDecoupledInterShare / r : 1.0 / r;
   b.info.block<6, 6>(la, la).noalias() += (w * h.head<6>()) * h.head<6>().transpose();
   b.g.segment<6>(la) += (w * y) * h.head<6>();
   const Node& other = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
@@ -290,7 +287,7 @@ void Tracker::marginalise_references(size_t user, double t, Workspace& ws, const
       double y = 0.0, r = 0.0, hph = 0.0;
       linearise_side(q, side, t, &h, &self, &same, &y, &r, &hph);  // as when it was accumulated
       add_reference_terms(*slot, 6 * self - b.offset, 3 * (far - user_first_[static_cast<size_t>(ref)]), h,
-                          kInterWeight / r, y);
+                          kDecoupledInterShare / r, y);
     }
     for (size_t i = 0; i < ws.batch.size(); ++i) marginalise_reference(b, ws, ws.slots[i]);
     done_up_to = ws.batch.back();

@@ -37,6 +37,10 @@ enum class Method { Comocap = 0, MsComocap = 1, EnvOnly = 2, Joint = 3 };
 // Covariance structure of comocap, ms-comocap and env-only (joint keeps everything): see
 // comocap_structure in comocap.h and docs/filter.md.
 enum class Structure { Decoupled = 0, Aggregate = 1 };
+// Decoupled: an inter-user range updates both users' filters, which keep no cross-correlation.
+// Each takes this share of the range's information, so that the two together count it once
+// (docs/filter.md, "Inter-user ranges in the decoupled structure": what it approximates).
+inline constexpr double kDecoupledInterShare = 0.5;
 const char* method_name(Method m);
 bool method_from_name(const std::string& name, Method* out);
 
