@@ -323,7 +323,7 @@ void DenseBaseline::step_dense(size_t begin, size_t end) {
           if (q.a->body >= 0) s += u.dot(block(q.a->body, q.a->body) * u);
           if (q.b->body >= 0) s += u.dot(block(q.b->body, q.b->body) * u);
           if (q.a->body >= 0 && q.b->body >= 0) s -= 2.0 * u.dot(block(q.a->body, q.b->body) * u);
-          score = s / (q.m.sigma * q.m.sigma);
+          score = filter::selection_key(s / (q.m.sigma * q.m.sigma));
         }
         ranked.emplace_back(score, i);
       }
@@ -490,7 +490,9 @@ void DenseBaseline::update_user(int u, double t, const std::vector<Eigen::Index>
       for (Eigen::Index c = 0; c < m; ++c)
         if (kind[static_cast<size_t>(c)] == kd) group.push_back(c);
       if (group.empty()) continue;
-      const auto score = [&](Eigen::Index c) { return valid[static_cast<size_t>(c)] ? hph(c) / r(c) : -1.0; };
+      const auto score = [&](Eigen::Index c) {
+        return valid[static_cast<size_t>(c)] ? filter::selection_key(hph(c) / r(c)) : -1.0;
+      };
       std::sort(group.begin(), group.end(), [&](Eigen::Index l, Eigen::Index rr) {
         const double sl = score(l), sr = score(rr);
         if (sl != sr) return sl > sr;

@@ -668,15 +668,15 @@ void Tracker::accumulate_user(size_t u, double t, Workspace& ws) {
   // between the anchoring ranges and the body ones: ranked all together, the ranges between two
   // uncertain ends always win and the anchors that fix the room frame are the ones dropped.
   // The candidates of user u live in candidates_[first, last), grouped by kind, and the top of
-  // each group is found by a selection, not a sort: the order (score, then queue position) is
-  // total, so the kept set is the one a sort would keep.
+  // each group is found by a selection, not a sort: the order (score's selection_key, then queue
+  // position) is total, so the kept set is the one a sort would keep, on any build.
   for (size_t k = first; k < last; ++k) {
     const RangeSide& rs = sides_[k];
     Eigen::Matrix<double, 12, 1> h;
     int bs = -1, bo = -1;
     double y = 0.0, r = 0.0, hph = 0.0;
     const double score =
-        linearise_side(ranges_[rs.index], rs.side, t, &h, &bs, &bo, &y, &r, &hph) ? hph / r : -1.0;
+        linearise_side(ranges_[rs.index], rs.side, t, &h, &bs, &bo, &y, &r, &hph) ? selection_key(hph / r) : -1.0;
     candidates_[k] = {rs.kind, score, rs.index, rs.side};
   }
   auto begin = candidates_.begin() + static_cast<std::ptrdiff_t>(first);

@@ -656,7 +656,7 @@ double Tracker::selection_score(const QueuedRange& q) const {
   if (na.body >= 0 && nb.body >= 0) {
     s -= 2.0 * pr.unit.dot(P_.block<3, 3>(6 * na.body, 6 * nb.body) * pr.unit);
   }
-  return s / (q.m.sigma * q.m.sigma);
+  return selection_key(s / (q.m.sigma * q.m.sigma));
 }
 
 void Tracker::process_range(const QueuedRange& q, int target_user) {

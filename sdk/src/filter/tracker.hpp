@@ -21,6 +21,7 @@
 // aggregate structure a target's ranges are those with an end on it not used earlier in the step.
 #pragma once
 
+#include <cmath>
 #include <Eigen/Core>
 #include <memory>
 #include <string>
@@ -41,6 +42,17 @@ enum class Structure { Decoupled = 0, Aggregate = 1 };
 // Each takes this share of the range's information, so that the two together count it once
 // (docs/filter.md, "Inter-user ranges in the decoupled structure": what it approximates).
 inline constexpr double kDecoupledInterShare = 0.5;
+// ms-comocap ranks candidates by H P H^T / R. Scores that differ only by rounding (every candidate
+// of a kind at the first step, with an isotropic covariance; builds that contract to FMA or
+// vectorise differently) would otherwise be ordered by the rounding: the score is kept to 2^-24
+// relative (about 6e-8, far above rounding, far below any difference that means something), and
+// equal keys are ordered by queue position. Negative scores (no valid row) are kept as they are.
+inline double selection_key(double score) {
+  if (!(score > 0.0)) return score;
+  int e = 0;
+  const double m = std::frexp(score, &e);  // score = m 2^e, m in [0.5, 1)
+  return std::ldexp(std::round(std::ldexp(m, 24)), e - 24);
+}
 const char* method_name(Method m);
 bool method_from_name(const std::string& name, Method* out);
 
