@@ -213,6 +213,74 @@ TEST(Tracker, ComocapEqualsJointForTwoUsersUpToOrder) {
   EXPECT_LT(dv_small, dv / 30);
 }
 
+// ---- lost lock ---------------------------------------------------------------------------------
+
+class LostLock : public ::testing::TestWithParam<std::tuple<Method, Structure>> {};
+
+TEST_P(LostLock, TransceiverThatJumpsIsReacquiredByMultilateration) {
+  // At 1 s one transceiver's truth jumps 0.4 m (a tag knocked off, a swap, a capture glitch that
+  // stays): every range of it is then 100 sigma off, the gate refuses them all, and a filter
+  // without recovery keeps it where it was. With the default reacquire_after (0.2 s) the tracker
+  // puts it back by multilateration from the ranges it heard while in doubt. The clean part of
+  // the run (before the jump) must not trigger it.
+  const auto [method, structure] = GetParam();
+  const double q = 1.0, dt = 0.01, sigma = 0.002;
+  auto run = [&, method = method, structure = structure](double reacquire_after, double* err_at_1_5,
+                                                         double* err_end, double* nees_end, uint64_t* before,
+                                                         uint64_t* after) {
+    Scene s = make_scene(2, 4);
+    Truth truth = initial_truth(s);
+    TrackerConfig c = config_for(method, q, structure);
+    c.gate_chi2 = 16.0;
+    c.reacquire_after = reacquire_after;
+    std::unique_ptr<Tracker> t;
+    ASSERT_TRUE(Tracker::create(s.rig, c, &t));
+    start_from(*t, nullptr, s, truth, 0.01, 0.1);
+    std::mt19937_64 rng(31);
+    for (int f = 1; f <= 250; ++f) {
+      step_truth(&truth, q, dt, rng);
+      if (f == 100) {
+        *before = t->diagnostics().total_reacquired;
+        truth.p[1] += Vec3(0.4, 0.0, 0.0);
+      }
+      for (const auto& m : all_ranges(s, truth, f * dt, sigma, rng)) ASSERT_TRUE(t->push_range(m));
+      ASSERT_TRUE(t->advance(f * dt));
+      TransceiverEstimate e;
+      ASSERT_TRUE(t->estimate(s.body_ids[1], &e));
+      ASSERT_TRUE(e.initialised);
+      const Vec3 err = e.position - truth.p[1];
+      if (f == 150) *err_at_1_5 = err.norm();
+      if (f == 250) {
+        *err_end = err.norm();
+        *nees_end = err.dot(e.covariance.ldlt().solve(err));
+      }
+    }
+    *after = t->diagnostics().total_reacquired;
+  };
+  double e15 = 0, e_end = 0, nees = 0;
+  uint64_t before = 0, after = 0;
+  run(0.0, &e15, &e_end, &nees, &before, &after);
+  std::printf("%s, no recovery: error 0.5 s after the jump %.4f m, at 2.5 s %.4f m\n", method_name(method), e15, e_end);
+  EXPECT_GT(e_end, 0.2) << "without recovery the gate keeps the transceiver where it was";
+  EXPECT_EQ(after, 0u);
+  run(0.2, &e15, &e_end, &nees, &before, &after);
+  std::printf("%s, reacquire_after 0.2 s: error 0.5 s after the jump %.4f m, at 2.5 s %.4f m (NEES %.2f), "
+              "reacquired %llu\n",
+              method_name(method), e15, e_end, nees, static_cast<unsigned long long>(after));
+  EXPECT_EQ(before, 0u) << "a clean run put a transceiver back";
+  EXPECT_GE(after, 1u);
+  EXPECT_LT(e15, 0.01) << "not back within 0.5 s";
+  EXPECT_LT(e_end, 0.005);
+  EXPECT_LT(nees, 16.27);  // chi-square(3) 99.9 %
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, LostLock,
+                         ::testing::Values(std::make_tuple(Method::Comocap, Structure::Decoupled),
+                                           std::make_tuple(Method::EnvOnly, Structure::Decoupled),
+                                           std::make_tuple(Method::MsComocap, Structure::Decoupled),
+                                           std::make_tuple(Method::Joint, Structure::Aggregate),
+                                           std::make_tuple(Method::Comocap, Structure::Aggregate)));
+
 // ---- consistency ------------------------------------------------------------------------------
 
 // Wilson-Hilferty approximation of the chi-square quantile for k dof at standard-normal z.

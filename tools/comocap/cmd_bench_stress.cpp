@@ -311,6 +311,7 @@ struct MethodRun {
   long unscored = 0;
   double seconds = 0, used = 0;
   double gated_fraction = 0;  // of the ranges offered to the filter's gate over the run, refused
+  uint64_t reacquired = 0;    // transceivers the tracker put back by multilateration (lost lock)
 };
 
 Status run_method(sim::Scenario* sc, filter::Method method, MethodRun* out) {
@@ -355,6 +356,7 @@ Status run_method(sim::Scenario* sc, filter::Method method, MethodRun* out) {
   const auto& d = tracker->diagnostics();
   const double offered = static_cast<double>(d.total_used + d.total_gated);
   r.gated_fraction = offered > 0 ? static_cast<double>(d.total_gated) / offered : 0.0;
+  r.reacquired = d.total_reacquired;
   *out = std::move(r);
   return Status::ok();
 }
@@ -440,6 +442,7 @@ json score(const MethodRun& r, const BoundSeries& b, const std::vector<Glitch>& 
   j["measurements_per_cycle"] = frames ? r.used / frames : 0.0;
   j["ranges_per_cycle"] = cycles_ranges;
   j["gated_fraction"] = r.gated_fraction;
+  j["reacquired"] = r.reacquired;
   j["tracker_seconds"] = r.seconds;
   return j;
 }
@@ -469,8 +472,8 @@ std::string markdown(const json& j) {
       << c["glitches"].size() << " (" << fmt(gmax, 0) << ") | " << fmt(get(c, "crlb_rms_mm"), 3) << " | "
       << fmt(get(c, "pcrlb_rms_mm"), 3) << " |\n";
   }
-  o << "\n| case | method | rms mm | rms / pcrlb | nees | nees after windows | peak mm | diverged | longest excursion s | gated % |\n"
-    << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  o << "\n| case | method | rms mm | rms / pcrlb | nees | nees after windows | peak mm | diverged | longest excursion s | gated % | reacquired |\n"
+    << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const auto& c : j["cases"]) {
     for (const char* m : kMethods) {
       const json& r = c["methods"][m];
@@ -479,7 +482,7 @@ std::string markdown(const json& j) {
         << fmt(get(r, "nees_mean_after_windows"), 1) << " | " << fmt(get(r, "peak_error_mm"), 1) << " | "
         << (r["diverged"].get<bool>() ? "**yes**" : "no") << " | " << fmt(get(r, "longest_excursion_s"), 3)
         << (r["recovered"].get<bool>() ? "" : " (open at end)") << " | " << fmt(100.0 * get(r, "gated_fraction"), 1)
-        << " |\n";
+        << " | " << r["reacquired"].get<uint64_t>() << " |\n";
     }
   }
   o << "\n| target | measured | |\n| --- | --- | --- |\n";

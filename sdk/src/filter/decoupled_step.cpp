@@ -98,6 +98,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
   const double nis = y * y / (hph + r);
   const bool gated = config_.gate_chi2 > 0.0 && nis > config_.gate_chi2;
   monitor_.add_innovation(q.m.time, user, nis, gated);
+  count_gate(self, gated);  // self belongs to user, whose worker alone runs this
   if (gated) {
     flag |= kGated;
     return;

@@ -74,6 +74,7 @@ Status TrackerConfig::validate() const {
   if (!(initial_velocity_sigma > 0.0 && initial_velocity_sigma < 100.0)) return bad("initial_velocity_sigma must lie in (0, 100) m/s");
   if (structure != Structure::Decoupled && structure != Structure::Aggregate) return bad("unknown structure");
   if (threads > 64) return bad("threads must be at most 64");
+  if (!(reacquire_after >= 0.0) || !std::isfinite(reacquire_after)) return bad("reacquire_after must be >= 0 s and finite (0 = never)");
   if (reference_workspaces > limits::kMaxUsers) return bad("reference_workspaces must be at most " + std::to_string(limits::kMaxUsers));
   return Status::ok();
 }
@@ -251,6 +252,7 @@ Status Tracker::init_storage() {
   scores_.reserve(config_.max_pending);
   init_ranges_.resize(body_.size() * limits::kInitialisationRanges);
   init_count_.assign(body_.size(), 0);
+  lock_.assign(body_.size(), Lock{});
   gate_chi2_3_ = config_.gate_chi2 > 0.0 ? chi2_3_matching(config_.gate_chi2) : 0.0;
   std::vector<int> body_user(body_.size());
   for (size_t b = 0; b < body_.size(); ++b) body_user[b] = body_[b].user;
@@ -388,11 +390,10 @@ void Tracker::init_body(int body, const Vec3& p, const Vec3& v, double p_sigma, 
   const Eigen::Index o = 6 * body;
   x_.segment<3>(o) = p;
   x_.segment<3>(o + 3) = v;
-  if (!initialised_[static_cast<size_t>(body)] && --uninitialised_ == 0) {
-    // Everyone is tracked: the initialisation bookkeeping is not needed any more.
-    std::vector<InitRange>().swap(init_ranges_);
-    std::vector<uint16_t>().swap(init_count_);
-  }
+  if (!initialised_[static_cast<size_t>(body)]) --uninitialised_;
+  // The initialisation bookkeeping stays: a transceiver that loses its lock is put back by it.
+  init_count_[static_cast<size_t>(body)] = 0;
+  lock_[static_cast<size_t>(body)].doubt_since = kNaN;
   initialised_[static_cast<size_t>(body)] = 1;
   if (decoupled()) {
     UserBlock& b = blocks_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)];
@@ -427,9 +428,11 @@ Status Tracker::advance(double t) {
                                               " s, before the tracker time " + std::to_string(time_)};
   }
   const uint64_t total_used = diag_.total_used, total_gated = diag_.total_gated;
+  const uint64_t total_reacquired = diag_.total_reacquired;
   diag_ = StepDiagnostics();
   diag_.total_used = total_used;
   diag_.total_gated = total_gated;
+  diag_.total_reacquired = total_reacquired;
   diag_.refused_invalid = refused_since_advance_;
   refused_since_advance_ = 0;
 
@@ -556,13 +559,15 @@ void Tracker::process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t 
   ++steps_;
   diag_.offered += (r_end - r_begin) + (f_end - f_begin);
 
-  // Initialisation first: ranges from unknown transceivers to known points feed multilateration.
+  // Initialisation first: ranges from unknown transceivers (and from those whose lock is in
+  // doubt) to known points feed multilateration.
   for (size_t i = r_begin; i < r_end; ++i) {
     const QueuedRange& q = ranges_[i];
     for (int side = 0; side < 2; ++side) {
       const int self = side == 0 ? q.a : q.b, other = side == 0 ? q.b : q.a;
       const int body = node_[static_cast<size_t>(self)].body;
-      if (body < 0 || initialised_[static_cast<size_t>(body)] || !node_known(other)) continue;
+      if (body < 0 || !node_known(other)) continue;
+      if (initialised_[static_cast<size_t>(body)] && std::isnan(lock_[static_cast<size_t>(body)].doubt_since)) continue;
       record_init_range(body, other, q.m.range, q.m.time, t);
     }
   }
@@ -578,6 +583,40 @@ void Tracker::process_step(size_t r_begin, size_t r_end, size_t f_begin, size_t 
   }
 
   find_weak_modes();
+  process_step_structure(r_begin, r_end, f_begin, f_end, t);
+  check_locks(t);
+}
+
+void Tracker::check_locks(double t) {
+  // After the step: a transceiver of which the gate refused at least half of the range sides
+  // offered, in every step for config_.reacquire_after, is put back by multilateration from the
+  // ranges it heard while in doubt. A step that offered it nothing changes nothing.
+  if (!(config_.reacquire_after > 0.0)) return;
+  for (size_t b = 0; b < lock_.size(); ++b) {
+    Lock& l = lock_[b];
+    const bool offered = l.offered > 0 && initialised_[b];
+    const bool refused = 2 * l.gated >= l.offered;
+    l.offered = l.gated = 0;
+    if (!offered) continue;
+    if (!refused) {
+      if (!std::isnan(l.doubt_since)) {
+        l.doubt_since = kNaN;
+        init_count_[b] = 0;
+      }
+      continue;
+    }
+    if (std::isnan(l.doubt_since)) {
+      l.doubt_since = t;  // its ranges are recorded from the next step on
+      init_count_[b] = 0;
+      continue;
+    }
+    if (t - l.doubt_since >= config_.reacquire_after && try_initialise(static_cast<int>(b), t)) {
+      ++diag_.total_reacquired;
+    }
+  }
+}
+
+void Tracker::process_step_structure(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t) {
   if (decoupled()) {
     process_step_decoupled(r_begin, r_end, f_begin, f_end, t);
     return;
@@ -696,6 +735,8 @@ void Tracker::process_range(const QueuedRange& q, int target_user) {
     ++diag_.gated;
     ++diag_.total_gated;
   }
+  count_gate(b1, !used);
+  if (b2 >= 0) count_gate(b2, !used);
   const int u1 = body_[static_cast<size_t>(b1)].user;
   monitor_.add_innovation(q.m.time, u1, nis, !used);
   if (b2 >= 0 && body_[static_cast<size_t>(b2)].user != u1) {

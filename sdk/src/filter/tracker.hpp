@@ -23,6 +23,7 @@
 
 #include <cmath>
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -74,6 +75,11 @@ struct TrackerConfig {
   // Decoupled: reference-term workspaces per worker thread; 0 = limits::kReferenceWorkspaces
   // (fewer only to test the batching past that many references; the result is the same).
   uint32_t reference_workspaces = 0;
+  // Lost lock: a body transceiver of which the gate refuses half or more of the ranges offered,
+  // step after step, for this long (s) is put back by multilateration from the ranges it heard
+  // meanwhile (as at the start: four or more known transceivers, not coplanar, residual under
+  // 0.25 m); 0 = never. Longer than a capture glitch or a burst of NLOS ranges should last.
+  double reacquire_after = 0.2;
   Status validate() const;
 };
 
@@ -90,6 +96,7 @@ struct StepDiagnostics {
   uint64_t offered = 0, used = 0, gated = 0, deselected = 0, deferred = 0, refused_invalid = 0;
   double nis_sum = 0.0;
   uint64_t total_used = 0, total_gated = 0;
+  uint64_t total_reacquired = 0;  // transceivers put back by multilateration after a lost lock
   double nis_mean() const { return used ? nis_sum / static_cast<double>(used) : 0.0; }
 };
 
@@ -291,9 +298,9 @@ class Tracker {
   std::vector<std::pair<double, int>> user_distance_;  // scratch
   std::vector<Vec3> user_centre_;                    // scratch
   std::unique_ptr<class WorkerPool> pool_;
-  // Initialisation: per uninitialised body, the latest range to each known node heard (at most
-  // limits::kInitialisationRanges, ascending node index; [body x that]), freed once every body
-  // is initialised.
+  // Initialisation: per uninitialised body, and per body whose lock is in doubt, the latest range
+  // to each known node heard (at most limits::kInitialisationRanges, ascending node index;
+  // [body x that]).
   struct InitRange {
     int node;
     double range, time;
@@ -301,6 +308,20 @@ class Tracker {
   std::vector<InitRange> init_ranges_;
   std::vector<uint16_t> init_count_;
   size_t uninitialised_ = 0;
+  // Lost lock, per body: the range sides offered to the gate and refused by it in this step
+  // (written by the body's user's worker), and since when more than half were refused (NaN: not).
+  struct Lock {
+    uint32_t offered = 0, gated = 0;
+    double doubt_since = std::numeric_limits<double>::quiet_NaN();
+  };
+  std::vector<Lock> lock_;
+  void count_gate(int body, bool gated) {
+    Lock& l = lock_[static_cast<size_t>(body)];
+    ++l.offered;
+    l.gated += gated ? 1u : 0u;
+  }
+  void check_locks(double t);
+  void process_step_structure(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end, double t);
   uint64_t seq_ = 0;
   uint64_t steps_ = 0;
   uint64_t refused_since_advance_ = 0;
