@@ -8,10 +8,13 @@
 #include <memory>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "core/rig.hpp"
 #include "filter/tracker.hpp"
+#include "sim/motion.hpp"
+#include "sim/placement.hpp"
 
 namespace comocap::bench {
 
@@ -23,6 +26,14 @@ struct Room {
 };
 
 inline uint32_t body_id(int user, int k) { return static_cast<uint32_t>(1000 * (user + 1) + k); }
+
+// Anchor e (0-7) of the walkers' room: corners of an 8 m x 8 m room at 0.3 m and 2.7 m; the first
+// four alternate heights (not coplanar).
+inline Vec3 room_corner(int e) {
+  static const Vec3 kCorners[8] = {{-4, 0.3, -4}, {4, 2.7, -4}, {4, 0.3, 4},  {-4, 2.7, 4},
+                                   {-4, 2.7, -4}, {4, 0.3, -4}, {4, 2.7, 4}, {-4, 0.3, 4}};
+  return kCorners[e];
+}
 
 inline Room make_room(int users, int anchors) {
   Room r;
@@ -37,13 +48,10 @@ inline Room make_room(int users, int anchors) {
       r.body_ids.push_back(t.id);
     }
   }
-  // Corners of an 8 m x 8 m room at 0.3 m and 2.7 m; four anchors alternate heights.
-  const Vec3 corners[8] = {{-4, 0.3, -4}, {4, 2.7, -4}, {4, 0.3, 4},  {-4, 2.7, 4},
-                           {-4, 2.7, -4}, {4, 0.3, -4}, {4, 2.7, 4}, {-4, 0.3, 4}};
   for (int e = 0; e < anchors; ++e) {
     TransceiverDesc t;
     t.id = static_cast<uint32_t>(100 + e);
-    t.position = corners[e];
+    t.position = room_corner(e);
     r.rig.add_transceiver(t);
     r.env_ids.push_back(t.id);
     r.env_pos.push_back(t.position);
@@ -76,6 +84,49 @@ inline void truth_at(const Room& r, double t, std::vector<Vec3>* out) {
   out->resize(r.body_ids.size());
   for (int u = 0; u < r.users; ++u)
     for (int k = 0; k < r.per_user; ++k) (*out)[static_cast<size_t>(u * r.per_user + k)] = body_point(r.users, u, k, t);
+}
+
+// The same walkers for the simulator (sim::Scenario): `users` people for `duration` s sampled at
+// `rate` Hz, each wearing the sites of `placement` that the walkers' 13 points carry. The 13 points
+// are the default placement's sites in its order (head, chest, pelvis, shoulders, elbows, wrists,
+// knees, ankles), so a placement of a subset of those names (tools/comocap/data/upper_body_8.json)
+// picks those points; another name is an INVALID_ARGUMENT naming it.
+inline Status walkers_motion(int users, double duration, double rate, const sim::Placement& placement,
+                             sim::MotionSet* out) {
+  const sim::Placement all = sim::default_placement();
+  std::vector<int> k_of;
+  for (const auto& site : placement.sites) {
+    int k = -1;
+    for (size_t j = 0; j < all.sites.size(); ++j) k = all.sites[j].name == site.name ? static_cast<int>(j) : k;
+    if (k < 0) return {COMOCAP_ERROR_INVALID_ARGUMENT, placement.origin + ": the walkers carry no site \"" + site.name + "\""};
+    k_of.push_back(k);
+  }
+  sim::MotionSet m;
+  m.origin = "synthetic walkers (bench_scene.hpp)";
+  const int n = static_cast<int>(std::lround(duration * rate));
+  for (int i = 0; i <= n; ++i) m.times.push_back(i / rate);
+  for (int u = 0; u < users; ++u) {
+    sim::MotionUser mu;
+    mu.name = "walker" + std::to_string(u + 1);
+    for (const auto& site : placement.sites) {
+      mu.points.push_back(site.name);
+      mu.point_joint.push_back(-1);
+    }
+    for (double t : m.times) {
+      for (int k : k_of) mu.point_samples.push_back(body_point(users, u, k, t));
+    }
+    m.users.push_back(std::move(mu));
+  }
+  *out = std::move(m);
+  return Status::ok();
+}
+
+// The walkers' room for the simulator: its first `anchors` corners (room_corner).
+inline sim::Layout walkers_layout(int anchors) {
+  sim::Layout l;
+  l.name = "walkers-room" + std::to_string(anchors);
+  for (int e = 0; e < anchors; ++e) l.transceivers.push_back({"corner" + std::to_string(e + 1), room_corner(e)});
+  return l;
 }
 
 // A tracker for the room, every body transceiver started at its true position at t = 0 (1 cm,

@@ -71,6 +71,8 @@ Status evaluate(Scenario* scenario, const EvalSetup& setup, EvalResult* out) {
     truth_scored.clear();
     est_scored.clear();
     const bool score = t >= setup.settle_s - 1e-9;
+    const size_t nees_row = r.series.nees.size();
+    if (setup.keep_nees) r.series.nees.resize(nees_row + nb, NAN);
     for (size_t i = 0; i < nb; ++i) {
       filter::TransceiverEstimate e;
       tracker->estimate(ids[i], &e);
@@ -84,12 +86,15 @@ Status evaluate(Scenario* scenario, const EvalSetup& setup, EvalResult* out) {
       frame_sq += err.squaredNorm();
       truth_scored.push_back(truth[i]);
       est_scored.push_back(e.position);
+      if (!score && !setup.keep_nees) continue;
+      Eigen::LLT<Mat3> llt(e.covariance);
+      const double e_nees = llt.info() == Eigen::Success ? err.dot(llt.solve(err)) : NAN;
+      if (setup.keep_nees) r.series.nees[nees_row + i] = e_nees;
       if (!score) continue;
       sq += err.squaredNorm();
       ++n;
-      Eigen::LLT<Mat3> llt(e.covariance);
-      if (llt.info() == Eigen::Success) {
-        nees += err.dot(llt.solve(err));
+      if (std::isfinite(e_nees)) {
+        nees += e_nees;
         ++nees_n;
       }
       if (static_cast<int>(i) == wa || static_cast<int>(i) == wb) {
@@ -110,6 +115,12 @@ Status evaluate(Scenario* scenario, const EvalSetup& setup, EvalResult* out) {
         we = est[static_cast<size_t>(wa)].dot(setup.axis);
       }
     }
+    bool any_flag = false;
+    for (const auto& u : scenario->rig().users()) {
+      const filter::UserStatus st = tracker->user_status(u.id);
+      any_flag = any_flag || (st.flags & (COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE |
+                                          COMOCAP_STATUS_ROTATION_UNOBSERVABLE)) != 0;
+    }
     if (score) {
       ++scored_frames;
       if (std::isfinite(shape) && all) {
@@ -120,14 +131,9 @@ Status evaluate(Scenario* scenario, const EvalSetup& setup, EvalResult* out) {
         rel_sq += rel_err * rel_err;
         ++r.near_frames;
       }
-      bool any_flag = false;
-      for (const auto& u : scenario->rig().users()) {
-        const filter::UserStatus st = tracker->user_status(u.id);
-        any_flag = any_flag || (st.flags & (COMOCAP_STATUS_TRANSLATION_UNOBSERVABLE |
-                                            COMOCAP_STATUS_ROTATION_UNOBSERVABLE)) != 0;
-      }
       flagged += any_flag ? 1 : 0;
     }
+    r.series.flagged.push_back(any_flag ? 1 : 0);
     r.series.t.push_back(t);
     r.series.wrist_true.push_back(wt);
     r.series.wrist_est.push_back(we);

@@ -19,10 +19,17 @@ struct EvalSetup {
   std::string wrist_point = "right_wrist";
   double near_m = 0.30;           // relative-wrist error is scored where the true distance is below
   Vec3 axis = Vec3::UnitZ();      // the approach axis, for the wrist-coordinate series
+  bool keep_nees = false;         // fill EvalSeries::nees (every frame, every body transceiver)
 };
 
 struct EvalSeries {
   std::vector<double> t, wrist_true, wrist_est, err_mm, shape_mm, rel_err_mm, wrist_dist_m;
+  // Per frame: 1 where some user was reported unobservable (translation or rotation).
+  std::vector<unsigned char> flagged;
+  // With keep_nees: frames x body transceivers (rig order), e^T P^-1 e of each transceiver's
+  // position error with the covariance estimate() reports (held modes included); NaN where it is
+  // not initialised or P is not positive definite.
+  std::vector<double> nees;
 };
 
 struct EvalResult {
