@@ -60,6 +60,7 @@ struct CaseSpec {
   sim::Timing timing = sim::Timing::AllPairs;
   double seconds = 0;  // walkers: the duration (the CMU pair: its clip)
   bool quick = false;  // also in --quick
+  bool joint = true;   // joint runs here (without --joint-everywhere)
   std::string role;    // what the case varies from the base
 };
 
@@ -69,15 +70,15 @@ struct CaseSpec {
 std::vector<CaseSpec> case_list(bool quick) {
   using T = sim::Timing;
   const std::vector<CaseSpec> all = {
-      {"walkers", 3, 13, T::AllPairs, 3.0, false, "base"},
-      {"walkers", 4, 13, T::AllPairs, 3.0, false, "users"},
-      {"walkers", 8, 8, T::AllPairs, 2.0, false, "users (8 per person: see docs)"},
-      {"walkers", 3, 8, T::AllPairs, 3.0, true, "transceivers"},
-      {"walkers", 3, 13, T::Broadcast, 2.0, false, "timing"},
-      {"walkers", 3, 8, T::Broadcast, 2.0, true, "timing x transceivers"},
-      {"cmu-pair", 2, 13, T::AllPairs, 0.0, true, "motion (the paper scene, new seeds)"},
-      {"cmu-pair", 2, 8, T::AllPairs, 0.0, false, "motion x transceivers"},
-      {"cmu-pair", 2, 13, T::Broadcast, 0.0, false, "motion x timing"},
+      {"walkers", 3, 13, T::AllPairs, 2.0, false, true, "base"},
+      {"walkers", 4, 13, T::AllPairs, 2.0, false, false, "users"},
+      {"walkers", 8, 13, T::AllPairs, 2.0, false, false, "users"},
+      {"walkers", 3, 8, T::AllPairs, 2.0, true, true, "transceivers"},
+      {"walkers", 3, 13, T::Broadcast, 2.0, false, true, "timing"},
+      {"walkers", 3, 8, T::Broadcast, 2.0, true, true, "timing x transceivers"},
+      {"cmu-pair", 2, 13, T::AllPairs, 0.0, true, true, "motion (the paper scene, new seeds)"},
+      {"cmu-pair", 2, 8, T::AllPairs, 0.0, false, true, "motion x transceivers"},
+      {"cmu-pair", 2, 13, T::Broadcast, 0.0, false, true, "motion x timing"},
   };
   std::vector<CaseSpec> out;
   for (const auto& c : all) {
@@ -94,7 +95,7 @@ std::string case_name(const CaseSpec& c) {
 struct ConsistencyArgs {
   std::string json_path, markdown_path;
   std::vector<std::string> only;  // --case: these cases alone
-  bool quick = false;
+  bool quick = false, joint_everywhere = false;
 };
 
 int fail(const Status& s) { return comocap::tool::exit_for("comocap bench consistency", s); }
@@ -143,7 +144,14 @@ Status make_motion(const CaseSpec& c, const sim::Placement& placement, sim::Moti
   return Status::ok();
 }
 
-Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std::vector<uint64_t>& seeds, json* out) {
+// joint where a case does not run it: its dense scalar updates cost O(N^2) per range and there are
+// O(N^2) ranges per cycle; on this 2-core machine walkers8 (64 body transceivers, 8 per person,
+// 2 s, 5 seeds) took 164 s of joint alone.
+constexpr const char* kJointSkipped =
+    "not run on this case (more than 40 body transceivers: joint costs O(N^4) per cycle); --joint-everywhere runs it";
+
+Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std::vector<uint64_t>& seeds,
+                bool joint_everywhere, json* out) {
   sim::MotionSet motion;
   sim::Layout layout;
   std::string source;
@@ -171,6 +179,7 @@ Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std
   c["environment_transceivers"] = layout.transceivers.size();
   c["duration_s"] = motion.duration();
   c["seeds"] = seeds;
+  auto runs = [&](size_t mi) { return spec.joint || joint_everywhere || std::string(kMethods[mi]) != "joint"; };
 
   std::vector<MethodAcc> acc(std::size(kMethods));
   long scored = -1;
@@ -186,6 +195,7 @@ Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std
     COMOCAP_RETURN_IF_ERROR(sim::Scenario::create(motion, layout, so, &sc));
     nb = sc->body_ids().size();
     for (size_t mi = 0; mi < std::size(kMethods); ++mi) {
+      if (!runs(mi)) continue;
       filter::method_from_name(kMethods[mi], &setup.config.method);
       sim::EvalResult r;
       COMOCAP_RETURN_IF_ERROR(sim::evaluate(sc.get(), setup, &r));
@@ -234,6 +244,10 @@ Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std
   json jm = json::object();
   double seconds = 0;
   for (size_t mi = 0; mi < std::size(kMethods); ++mi) {
+    if (!runs(mi)) {
+      jm[kMethods[mi]] = {{"run", false}, {"inside", false}, {"verdict", "not run"}, {"reason", kJointSkipped}};
+      continue;
+    }
     const MethodAcc& a = acc[mi];
     long inside = 0, above = 0, below = 0, values = 0, incomplete = 0;
     double sum = 0;
@@ -262,6 +276,7 @@ Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std
       verdict = mean > 3.0 ? "missed: over-confident" : "missed: conservative";
     }
     json r;
+    r["run"] = true;
     r["rms_mm"] = num(a.n ? std::sqrt(a.sq / a.n) : NAN);
     r["nees_mean"] = num(mean);
     r["nees_mean_per_seed"] = json::array();
@@ -303,6 +318,10 @@ std::string result_row(const json& c, const char* m) {
   const json& r = c["methods"][m];
   const bool in = r["inside"].get<bool>();
   std::ostringstream o;
+  if (!r["run"].get<bool>()) {
+    o << "| " << c["name"].get<std::string>() << " | " << m << " | | | | | | | | not run |\n";
+    return o.str();
+  }
   o << "| " << c["name"].get<std::string>() << " | " << m << " | " << fmt(get(r, "rms_mm"), 3) << " | "
     << fmt(get(r, "nees_mean"), 2) << " | " << fmt(c["anees_bounds"][0].get<double>(), 2) << "-"
     << fmt(c["anees_bounds"][1].get<double>(), 2) << " | " << fmt(100.0 * get(r, "fraction_inside"), 1) << " | "
@@ -353,6 +372,7 @@ json summary(const json& cases) {
   for (const auto& c : cases) {
     for (const char* m : kMethods) {
       const json& r = c["methods"][m];
+      if (!r["run"].get<bool>()) continue;
       ++runs;
       if (r["inside"].get<bool>()) {
         ++inside;
@@ -416,11 +436,12 @@ int run_consistency(const ConsistencyArgs& a) {
     return fail({COMOCAP_ERROR_INVALID_ARGUMENT, "--case: the cases are" + names});
   }
   j["only"] = a.only;
+  j["joint_everywhere"] = a.joint_everywhere;
   json cases = json::array();
   double tracker_seconds = 0;
   for (const CaseSpec& spec : specs) {
     json c;
-    if (Status s = run_case(spec, spec.per_user == 13 ? full : upper, seeds, &c); !s) return fail(s);
+    if (Status s = run_case(spec, spec.per_user == 13 ? full : upper, seeds, a.joint_everywhere, &c); !s) return fail(s);
     tracker_seconds += c["tracker_seconds"].get<double>();
     std::fprintf(stderr, "bench consistency: %s done (%.1f s of trackers)\n", c["name"].get<std::string>().c_str(),
                  c["tracker_seconds"].get<double>());
@@ -450,6 +471,10 @@ int run_consistency(const ConsistencyArgs& a) {
   for (const auto& c : cases) {
     for (const char* m : kMethods) {
       const json& r = c["methods"][m];
+      if (!r["run"].get<bool>()) {
+        std::printf("%-26s %-11s %s\n", c["name"].get<std::string>().c_str(), m, "not run");
+        continue;
+      }
       std::printf("%-26s %-11s %8.3f %7.2f %5.2f-%5.2f %7.1f %6.1f %6.1f %6.1f  %s\n", c["name"].get<std::string>().c_str(), m,
                   get(r, "rms_mm"), get(r, "nees_mean"), c["anees_bounds"][0].get<double>(),
                   c["anees_bounds"][1].get<double>(), 100.0 * get(r, "fraction_inside"), 100.0 * get(r, "fraction_above"),
@@ -468,6 +493,7 @@ const comocap::tool::Register kBenchConsistency(
       sub.add_option("--json", a->json_path, "write the results here")->required();
       sub.add_option("--markdown", a->markdown_path, "write the docs tables (Markdown, from the JSON) here");
       sub.add_flag("--quick", a->quick, "three of the cases (rows as in the full run), the same seeds");
+      sub.add_flag("--joint-everywhere", a->joint_everywhere, "run joint on the large rooms too (minutes)");
       sub.add_option("--case", a->only, "run only this case (repeatable; names as in the tables)");
       return std::function<int()>([a] { return run_consistency(*a); });
     });
