@@ -1,8 +1,11 @@
 #!/bin/sh
 # Runs the documented commands on a build and writes the measured tables of docs/ from their
-# JSON: docs/paper-experiments.md (`comocap bench paper`, seed 1, and `--env paper2`) and docs/stress.md
-# (`comocap bench stress`, via scripts/update-stress-doc.sh). With --check, writes nothing and
-# fails when a table in docs/ differs from its command's output. Accuracy figures are
+# JSON: docs/paper-experiments.md (`comocap bench paper`, seed 1, and `--env paper2`), docs/stress.md
+# (`comocap bench stress`, via scripts/update-stress-doc.sh) and docs/consistency.md (`comocap bench
+# consistency`, via scripts/update-consistency-doc.sh). With --check, writes nothing and fails when
+# a table in docs/ differs from its command's output (for docs/consistency.md: the rows of the
+# `--quick` cases, which are the full run's rows; scripts/update-consistency-doc.sh --check --full
+# compares all of it). Accuracy figures are
 # deterministic for a seed on a given build: the docs name the generic Release build
 # (`make test` builds it in build/), so the check compares exactly.
 #   scripts/update-figures.sh [--check] [BUILD_DIR]
@@ -24,3 +27,4 @@ else
   echo "docs/paper-experiments.md: tables written from $build/paper.json"
 fi
 "$root/scripts/update-stress-doc.sh" $check "$build"
+"$root/scripts/update-consistency-doc.sh" $check "$build"

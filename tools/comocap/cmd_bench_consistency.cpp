@@ -96,6 +96,7 @@ struct ConsistencyArgs {
   std::string json_path, markdown_path;
   std::vector<std::string> only;  // --case: these cases alone
   bool quick = false, joint_everywhere = false;
+  double speed_of_sound = 343.0;  // of the broadcast cases' flights (a diagnosis: a large value removes them)
 };
 
 int fail(const Status& s) { return comocap::tool::exit_for("comocap bench consistency", s); }
@@ -151,7 +152,7 @@ constexpr const char* kJointSkipped =
     "not run on this case (more than 40 body transceivers: joint costs O(N^4) per cycle); --joint-everywhere runs it";
 
 Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std::vector<uint64_t>& seeds,
-                bool joint_everywhere, json* out) {
+                bool joint_everywhere, double speed_of_sound, json* out) {
   sim::MotionSet motion;
   sim::Layout layout;
   std::string source;
@@ -190,6 +191,7 @@ Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std
     so.noise_sigma_m = kNoiseMm / 1000.0;
     so.seed = seed;
     so.timing = spec.timing;
+    so.speed_of_sound = speed_of_sound;
     COMOCAP_RETURN_IF_ERROR(so.validate());
     std::unique_ptr<sim::Scenario> sc;
     COMOCAP_RETURN_IF_ERROR(sim::Scenario::create(motion, layout, so, &sc));
@@ -272,8 +274,12 @@ Status run_case(const CaseSpec& spec, const sim::Placement& placement, const std
       verdict = "missed: no NEES";
     } else if (mean >= lo && mean <= hi && fin >= kMinInside) {
       verdict = "inside";
+    } else if (mean > hi) {
+      verdict = "missed: over-confident";
+    } else if (mean < lo) {
+      verdict = "missed: conservative";
     } else {
-      verdict = mean > 3.0 ? "missed: over-confident" : "missed: conservative";
+      verdict = "missed: dispersed";  // the mean inside, too many ANEES outside on either side
     }
     json r;
     r["run"] = true;
@@ -422,7 +428,7 @@ int run_consistency(const ConsistencyArgs& a) {
       {"anees_bounds", "two-sided 95 % bounds of that average: chi2_quantile(3 S, 0.025) / S and chi2_quantile(3 S, 0.975) / S (Wilson-Hilferty)"},
       {"nees_mean", "mean of the ANEES over scored times and transceivers (= the mean NEES over seeds, scored frames and transceivers); 3 when consistent"},
       {"fraction_inside", "of the ANEES values, inside the bounds (0.95 expected when consistent; times and transceivers are correlated, so this is not a count of independent trials)"},
-      {"verdict", "inside: nees_mean inside the bounds and fraction_inside >= 0.90; otherwise missed, over-confident when nees_mean > 3, else conservative"},
+      {"verdict", "inside: nees_mean inside the bounds and fraction_inside >= 0.90; otherwise missed: over-confident (nees_mean above the bounds), conservative (below them) or dispersed (nees_mean inside, fraction_inside below 0.90: the covariance too small at some times and too large at others)"},
       {"flagged_fraction", "of the (seed, scored time) frames, those where the tracker reported some user's translation or rotation unobservable; kept in the verdict (the reported covariance holds the held modes), their NEES also given apart"},
       {"rms_mm", "RMS of the position error over seeds, scored frames and body transceivers"}};
 
@@ -437,11 +443,12 @@ int run_consistency(const ConsistencyArgs& a) {
   }
   j["only"] = a.only;
   j["joint_everywhere"] = a.joint_everywhere;
+  j["speed_of_sound_mps"] = a.speed_of_sound;
   json cases = json::array();
   double tracker_seconds = 0;
   for (const CaseSpec& spec : specs) {
     json c;
-    if (Status s = run_case(spec, spec.per_user == 13 ? full : upper, seeds, a.joint_everywhere, &c); !s) return fail(s);
+    if (Status s = run_case(spec, spec.per_user == 13 ? full : upper, seeds, a.joint_everywhere, a.speed_of_sound, &c); !s) return fail(s);
     tracker_seconds += c["tracker_seconds"].get<double>();
     std::fprintf(stderr, "bench consistency: %s done (%.1f s of trackers)\n", c["name"].get<std::string>().c_str(),
                  c["tracker_seconds"].get<double>());
@@ -494,6 +501,8 @@ const comocap::tool::Register kBenchConsistency(
       sub.add_option("--markdown", a->markdown_path, "write the docs tables (Markdown, from the JSON) here");
       sub.add_flag("--quick", a->quick, "three of the cases (rows as in the full run), the same seeds");
       sub.add_flag("--joint-everywhere", a->joint_everywhere, "run joint on the large rooms too (minutes)");
+      sub.add_option("--speed-of-sound", a->speed_of_sound,
+                     "m/s, for the broadcast cases' flights (default 343; to diagnose the time of flight's part)");
       sub.add_option("--case", a->only, "run only this case (repeatable; names as in the tables)");
       return std::function<int()>([a] { return run_consistency(*a); });
     });
