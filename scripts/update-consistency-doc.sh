@@ -30,16 +30,7 @@ if [ "$check" = 1 ] && [ "$full" = 0 ]; then
   exit 0
 fi
 "$build/bin/comocap" bench consistency --json "$build/consistency.json" --markdown "$build/consistency.md"
-out="$build/consistency-doc.md"
-awk -v tables="$build/consistency.md" '
-  /^<!-- consistency tables: begin/ { print; while ((getline line < tables) > 0) print line; skip = 1; next }
-  /^<!-- consistency tables: end/ { skip = 0 }
-  !skip { print }' "$doc" > "$out"
-grep -q '^<!-- consistency tables: end' "$out" || { echo "$doc: no consistency tables markers" >&2; exit 2; }
-if [ "$check" = 1 ]; then
-  if cmp -s "$out" "$doc"; then echo "docs/consistency.md: tables match the run"; else
-    diff "$doc" "$out" >&2 || true; echo "docs/consistency.md: tables differ from the run (scripts/update-consistency-doc.sh $build)" >&2; exit 1; fi
-else
-  mv "$out" "$doc"
-  echo "docs/consistency.md: tables written from $build/consistency.json"
-fi
+flag=
+if [ "$check" = 1 ]; then flag=--check; fi
+"$root/scripts/paste-doc-tables.sh" $flag "$doc" consistency "$build/consistency.md" || {
+  rc=$?; [ "$rc" = 1 ] && echo "(scripts/update-consistency-doc.sh $build writes them)" >&2; exit "$rc"; }

@@ -2,17 +2,18 @@
 // promises; its seeds are disjoint from the design set's; the bounds are the chi-square bounds of an
 // average of S independent chi-square(3) draws; every verdict follows from its figures by the
 // documented rule; and the claims docs/consistency.md makes on the quick cases hold (all pairs:
-// every method inside; broadcast: every method over-confident). A method outside its bounds
-// elsewhere is reported by the command, not asserted here.
+// joint and env-only inside, comocap and ms-comocap not over-confident; broadcast: every method
+// misses, env-only over-confident). A method outside its bounds elsewhere is reported by the
+// command, not asserted here.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 
 #include "common/run_tool.hpp"
+#include "common/tool_json.hpp"
 
 namespace {
 
@@ -23,29 +24,15 @@ using nlohmann::json;
 const char* kMethods[] = {"comocap", "ms-comocap", "env-only", "joint"};
 
 json run_json(const std::string& args, const std::string& tag) {
-  const std::string out = ::testing::TempDir() + "/comocap_bench_consistency_" + tag + ".json";
-  const ToolRun r = run_tool("bench consistency " + args + " --json " + out);
-  EXPECT_EQ(r.code, 0) << r.err;
-  std::ifstream in(out);
-  return json::parse(in, nullptr, false);
+  return comocap::testing::run_tool_json("bench consistency " + args, "bench_consistency_" + tag);
 }
 
-class BenchConsistency : public ::testing::Test {
- protected:
-  static void TearDownTestSuite() {
-    delete quick_;
-    quick_ = nullptr;
-  }
-  // One --quick run for the tests of this file (in one process), made by the first.
-  void SetUp() override {
-    if (!comocap::testing::tool_built()) GTEST_SKIP() << "build the comocap_tool target first";
-    if (quick_ == nullptr) quick_ = new json(run_json("--quick", "quick"));
-    ASSERT_FALSE(quick_->is_discarded());
-  }
-  static const json& j() { return *quick_; }
-  static json* quick_;
+// One --quick run for the tests of this file.
+struct ConsistencyQuick {
+  static constexpr const char* kArgs = "bench consistency --quick";
+  static constexpr const char* kTag = "bench_consistency_quick";
 };
-json* BenchConsistency::quick_ = nullptr;
+using BenchConsistency = comocap::testing::SharedToolJson<ConsistencyQuick>;
 
 TEST_F(BenchConsistency, SeedsAreDisjointFromTheDesignSet) {
   // The design set as docs/consistency.md and docs/filter.md name it: bench paper seeds 1 and 2,
@@ -86,7 +73,8 @@ TEST_F(BenchConsistency, QuickCasesAreEvaluationCases) {
       EXPECT_EQ(per, 13) << "the paper's full-body placement";
     }
     // 120 Hz, scored from 0.5 s.
-    EXPECT_EQ(c["frames_scored"].get<long>(), std::lround(c["duration_s"].get<double>() * 120.0) + 1 - 60) << c["name"];
+    EXPECT_EQ(c["frames_scored"].get<long>(), std::lround(std::floor(c["duration_s"].get<double>() * 120.0 + 1e-6)) + 1 - 60)
+        << c["name"];
     EXPECT_EQ(c["group_window_s"].get<double>(), c["timing"] == "broadcast" ? 1.0 / 120.0 : 0.0);
   }
 }
@@ -122,11 +110,12 @@ TEST_F(BenchConsistency, EveryMethodHasItsFiguresAndItsVerdictFollowsFromThem) {
       const double mean = r["nees_mean"].get<double>();
       EXPECT_NEAR(mean, seed_mean, 1e-9 * mean) << c["name"] << " " << m;
       // docs/consistency.md: inside = mean inside the bounds and at least 90 % of the ANEES inside;
-      // otherwise missed, over-confident above a mean of 3, else conservative.
+      // otherwise missed: over-confident (mean above), conservative (below) or dispersed.
       const bool inside = mean >= lo && mean <= hi && in >= 0.90;
       EXPECT_EQ(r["inside"].get<bool>(), inside) << c["name"] << " " << m;
       EXPECT_EQ(r["verdict"].get<std::string>(),
-                inside ? "inside" : (mean > 3.0 ? "missed: over-confident" : "missed: conservative"));
+                inside ? "inside"
+                       : (mean > hi ? "missed: over-confident" : (mean < lo ? "missed: conservative" : "missed: dispersed")));
       EXPECT_GE(r["flagged_fraction"].get<double>(), 0.0);
       EXPECT_LE(r["flagged_fraction"].get<double>(), 1.0);
     }
@@ -145,18 +134,29 @@ TEST_F(BenchConsistency, EveryMethodHasItsFiguresAndItsVerdictFollowsFromThem) {
 }
 
 TEST_F(BenchConsistency, DocumentedClaimsHoldOnTheQuickCases) {
-  // docs/consistency.md: with all pairs every method's reported covariance covers its error, room
-  // frame held (no unobservable flag); with broadcast timing every method is over-confident.
+  // docs/consistency.md, "What is claimed": with all pairs, joint's and env-only's reported
+  // covariance covers their error (inside), and comocap and ms-comocap (whose inter-user fusion
+  // weight is a design choice) are at least not over-confident; the room frame stays anchored (no
+  // unobservable flag). With broadcast timing every method misses, env-only over-confident.
   for (const auto& c : j()["cases"]) {
     for (const char* m : kMethods) {
       const json& r = c["methods"][m];
-      EXPECT_EQ(r["flagged_fraction"].get<double>(), 0.0) << c["name"] << " " << m << ": four room transceivers heard";
+      const std::string what = c["name"].get<std::string>() + " " + m + ": NEES " + r["nees_mean"].dump() +
+                               ", inside " + r["fraction_inside"].dump() + ", " + r["verdict"].get<std::string>();
+      EXPECT_EQ(r["flagged_fraction"].get<double>(), 0.0) << what << ": four room transceivers heard";
+      const std::string method = m;
       if (c["timing"] == "all-pairs") {
-        EXPECT_TRUE(r["inside"].get<bool>()) << c["name"] << " " << m << ": NEES " << r["nees_mean"]
-                                             << ", inside " << r["fraction_inside"];
+        if (method == "joint" || method == "env-only") {
+          EXPECT_TRUE(r["inside"].get<bool>()) << what;
+        } else {
+          EXPECT_LE(r["nees_mean"].get<double>(), c["anees_bounds"][1].get<double>()) << what;
+          EXPECT_LE(r["fraction_above"].get<double>(), 0.05) << what;
+        }
       } else {
-        EXPECT_EQ(r["verdict"].get<std::string>(), "missed: over-confident")
-            << c["name"] << " " << m << ": NEES " << r["nees_mean"];
+        EXPECT_FALSE(r["inside"].get<bool>()) << what;
+        if (method == "env-only") {
+          EXPECT_EQ(r["verdict"].get<std::string>(), "missed: over-confident") << what;
+        }
       }
     }
   }

@@ -15,6 +15,7 @@
 #include <string>
 
 #include "common/run_tool.hpp"
+#include "common/tool_json.hpp"
 
 namespace {
 
@@ -25,29 +26,15 @@ using nlohmann::json;
 const char* kMethods[] = {"comocap", "ms-comocap", "env-only", "joint"};
 
 json run_json(const std::string& args, const std::string& tag) {
-  const std::string out = ::testing::TempDir() + "/comocap_bench_stress_" + tag + ".json";
-  const ToolRun r = run_tool("bench stress " + args + " --json " + out);
-  EXPECT_EQ(r.code, 0) << r.err;
-  std::ifstream in(out);
-  return json::parse(in, nullptr, false);
+  return comocap::testing::run_tool_json("bench stress " + args, "bench_stress_" + tag);
 }
 
-class BenchStress : public ::testing::Test {
- protected:
-  static void TearDownTestSuite() {
-    delete quick_;
-    quick_ = nullptr;
-  }
-  // One --quick --truth-trace run for the tests of this file (in one process), made by the first.
-  void SetUp() override {
-    if (!comocap::testing::tool_built()) GTEST_SKIP() << "build the comocap_tool target first";
-    if (quick_ == nullptr) quick_ = new json(run_json("--quick --truth-trace", "quick"));
-    ASSERT_FALSE(quick_->is_discarded());
-  }
-  static const json& j() { return *quick_; }
-  static json* quick_;
+// One --quick --truth-trace run for the tests of this file.
+struct StressQuick {
+  static constexpr const char* kArgs = "bench stress --quick --truth-trace";
+  static constexpr const char* kTag = "bench_stress_quick";
 };
-json* BenchStress::quick_ = nullptr;
+using BenchStress = comocap::testing::SharedToolJson<StressQuick>;
 
 std::array<double, 3> at(const json& row, size_t point) {
   return {row[3 * point].get<double>(), row[3 * point + 1].get<double>(), row[3 * point + 2].get<double>()};

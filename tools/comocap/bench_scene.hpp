@@ -86,38 +86,50 @@ inline void truth_at(const Room& r, double t, std::vector<Vec3>* out) {
     for (int k = 0; k < r.per_user; ++k) (*out)[static_cast<size_t>(u * r.per_user + k)] = body_point(r.users, u, k, t);
 }
 
-// The same walkers for the simulator (sim::Scenario): `users` people for `duration` s sampled at
-// `rate` Hz, each wearing the sites of `placement` that the walkers' 13 points carry. The 13 points
-// are the default placement's sites in its order (head, chest, pelvis, shoulders, elbows, wrists,
-// knees, ankles), so a placement of a subset of those names (tools/comocap/data/upper_body_8.json)
-// picks those points; another name is an INVALID_ARGUMENT naming it.
+// A synthetic motion for the simulator (sim::Scenario): `users` people (named by user_name(u)),
+// each wearing the named `points`, sampled at i / rate for i = 0 .. duration * rate from
+// point(u, k, t) (k indexes `points`). No skeleton: the points are attached to no joint.
+template <class Name, class Point>
+sim::MotionSet sampled_motion(const std::string& origin, int users, double duration, double rate,
+                              const std::vector<std::string>& points, Name user_name, Point point) {
+  sim::MotionSet m;
+  m.origin = origin;
+  const int n = static_cast<int>(std::lround(duration * rate));
+  for (int i = 0; i <= n; ++i) m.times.push_back(i / rate);
+  for (int u = 0; u < users; ++u) {
+    sim::MotionUser mu;
+    mu.name = user_name(u);
+    mu.points = points;
+    mu.point_joint.assign(points.size(), -1);
+    for (double t : m.times) {
+      for (size_t k = 0; k < points.size(); ++k) mu.point_samples.push_back(point(u, static_cast<int>(k), t));
+    }
+    m.users.push_back(std::move(mu));
+  }
+  return m;
+}
+
+// The same walkers for the simulator: `users` people for `duration` s sampled at `rate` Hz, each
+// wearing the sites of `placement` that the walkers' 13 points carry. The 13 points are the
+// default placement's sites in its order (head, chest, pelvis, shoulders, elbows, wrists, knees,
+// ankles), so a placement of a subset of those names (tools/comocap/data/upper_body_8.json) picks
+// those points; another name is an INVALID_ARGUMENT naming it.
 inline Status walkers_motion(int users, double duration, double rate, const sim::Placement& placement,
                              sim::MotionSet* out) {
   const sim::Placement all = sim::default_placement();
   std::vector<int> k_of;
+  std::vector<std::string> names;
   for (const auto& site : placement.sites) {
     int k = -1;
     for (size_t j = 0; j < all.sites.size(); ++j) k = all.sites[j].name == site.name ? static_cast<int>(j) : k;
     if (k < 0) return {COMOCAP_ERROR_INVALID_ARGUMENT, placement.origin + ": the walkers carry no site \"" + site.name + "\""};
     k_of.push_back(k);
+    names.push_back(site.name);
   }
-  sim::MotionSet m;
-  m.origin = "synthetic walkers (bench_scene.hpp)";
-  const int n = static_cast<int>(std::lround(duration * rate));
-  for (int i = 0; i <= n; ++i) m.times.push_back(i / rate);
-  for (int u = 0; u < users; ++u) {
-    sim::MotionUser mu;
-    mu.name = "walker" + std::to_string(u + 1);
-    for (const auto& site : placement.sites) {
-      mu.points.push_back(site.name);
-      mu.point_joint.push_back(-1);
-    }
-    for (double t : m.times) {
-      for (int k : k_of) mu.point_samples.push_back(body_point(users, u, k, t));
-    }
-    m.users.push_back(std::move(mu));
-  }
-  *out = std::move(m);
+  *out = sampled_motion(
+      "synthetic walkers (bench_scene.hpp)", users, duration, rate, names,
+      [](int u) { return "walker" + std::to_string(u + 1); },
+      [&](int u, int k, double t) { return body_point(users, u, k_of[static_cast<size_t>(k)], t); });
   return Status::ok();
 }
 

@@ -12,7 +12,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -459,15 +458,10 @@ int run_consistency(const ConsistencyArgs& a) {
   j["tracker_seconds"] = tracker_seconds;
   j["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
-  {
-    std::ofstream out(a.json_path);
-    if (!out) return fail({COMOCAP_ERROR_FILE_IO, a.json_path + ": cannot write"});
-    out << j.dump(1) << "\n";
-  }
-  if (!a.markdown_path.empty()) {
-    std::ofstream out(a.markdown_path);
-    if (!out) return fail({COMOCAP_ERROR_FILE_IO, a.markdown_path + ": cannot write"});
-    out << markdown(j);
+  if (Status s = comocap::tool::write_results(a.json_path, j.dump(1) + "\n", a.markdown_path,
+                                              a.markdown_path.empty() ? std::string() : markdown(j));
+      !s) {
+    return fail(s);
   }
 
   std::printf("bench consistency: %zu cases x %zu seeds (%llu-%llu), sigma %.1f mm, %.0f Hz%s\n", cases.size(),

@@ -10,7 +10,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -19,6 +18,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
 #include "sim/bounds.hpp"
@@ -123,23 +123,10 @@ Vec3 walker_point(int users, int u, int k, double t) {
 }
 
 void walkers_motion(int users, double duration, sim::MotionSet* out) {
-  sim::MotionSet m;
-  m.origin = "synthetic walkers";
-  const int n = static_cast<int>(std::lround(duration * kRateHz));
-  for (int i = 0; i <= n; ++i) m.times.push_back(i / kRateHz);
-  for (int u = 0; u < users; ++u) {
-    sim::MotionUser mu;
-    mu.name = std::string(1, static_cast<char>('A' + u));
-    for (const char* p : kWalkerPoints) {
-      mu.points.push_back(p);
-      mu.point_joint.push_back(-1);
-    }
-    for (int i = 0; i <= n; ++i) {
-      for (int k = 0; k < 8; ++k) mu.point_samples.push_back(walker_point(users, u, k, m.times[static_cast<size_t>(i)]));
-    }
-    m.users.push_back(std::move(mu));
-  }
-  *out = std::move(m);
+  *out = comocap::bench::sampled_motion(
+      "synthetic walkers", users, duration, kRateHz, std::vector<std::string>(std::begin(kWalkerPoints), std::end(kWalkerPoints)),
+      [](int u) { return std::string(1, static_cast<char>('A' + u)); },
+      [users](int u, int k, double t) { return walker_point(users, u, k, t); });
 }
 
 // The motion sampled at `rate` (a capture at that rate): every point and joint at k / rate.
@@ -715,15 +702,10 @@ int run_stress(const StressArgs& a) {
   j["bounds_seconds"] = bounds_seconds;
   j["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
-  {
-    std::ofstream out(a.json_path);
-    if (!out) return fail({COMOCAP_ERROR_FILE_IO, a.json_path + ": cannot write"});
-    out << j.dump(1) << "\n";
-  }
-  if (!a.markdown_path.empty()) {
-    std::ofstream out(a.markdown_path);
-    if (!out) return fail({COMOCAP_ERROR_FILE_IO, a.markdown_path + ": cannot write"});
-    out << markdown(j);
+  if (Status s = comocap::tool::write_results(a.json_path, j.dump(1) + "\n", a.markdown_path,
+                                              a.markdown_path.empty() ? std::string() : markdown(j));
+      !s) {
+    return fail(s);
   }
 
   std::printf("bench stress: %s, sigma %.1f mm, %.0f Hz all pairs, truth at %.0f Hz upsampled, %zu transceivers per person%s\n",

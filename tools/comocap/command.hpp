@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <string>
@@ -33,6 +34,18 @@ inline int exit_for(const char* command, const Status& s) {
     default:
       return kExitFailure;
   }
+}
+
+// A bench command's results: the JSON at `json_path` and, when `markdown_path` is not empty, the
+// docs tables derived from it there. FILE_IO naming the path that cannot be written.
+inline Status write_results(const std::string& json_path, const std::string& json_text,
+                            const std::string& markdown_path, const std::string& markdown_text) {
+  for (const auto& [path, text] : {std::pair{&json_path, &json_text}, std::pair{&markdown_path, &markdown_text}}) {
+    if (path->empty()) continue;
+    std::ofstream out(*path);
+    if (!out || !(out << *text)) return {COMOCAP_ERROR_FILE_IO, *path + ": cannot write"};
+  }
+  return Status::ok();
 }
 
 struct Command {
