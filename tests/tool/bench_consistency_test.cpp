@@ -17,15 +17,7 @@
 
 namespace {
 
-using comocap::testing::run_tool;
-using comocap::testing::ToolRun;
 using nlohmann::json;
-
-const char* kMethods[] = {"comocap", "ms-comocap", "env-only", "joint"};
-
-json run_json(const std::string& args, const std::string& tag) {
-  return comocap::testing::run_tool_json("bench consistency " + args, "bench_consistency_" + tag);
-}
 
 // One --quick run for the tests of this file.
 struct ConsistencyQuick {
@@ -33,6 +25,8 @@ struct ConsistencyQuick {
   static constexpr const char* kTag = "bench_consistency_quick";
 };
 using BenchConsistency = comocap::testing::SharedToolJson<ConsistencyQuick>;
+
+const char* kMethods[] = {"comocap", "ms-comocap", "env-only", "joint"};
 
 TEST_F(BenchConsistency, SeedsAreDisjointFromTheDesignSet) {
   // The design set as docs/consistency.md and docs/filter.md name it: bench paper seeds 1 and 2,
@@ -163,7 +157,7 @@ TEST_F(BenchConsistency, DocumentedClaimsHoldOnTheQuickCases) {
 }
 
 TEST_F(BenchConsistency, OneCaseRunsAloneWithTheSameFigures) {
-  json one = run_json("--case cmu-pair/13/all-pairs", "one");
+  json one = comocap::testing::run_tool_json("bench consistency --case cmu-pair/13/all-pairs", "bench_consistency_one");
   ASSERT_FALSE(one.is_discarded());
   ASSERT_EQ(one["cases"].size(), 1u);
   json a = one["cases"][0], b;
@@ -179,7 +173,8 @@ TEST_F(BenchConsistency, OneCaseRunsAloneWithTheSameFigures) {
 }
 
 TEST_F(BenchConsistency, UnknownCaseIsRefused) {
-  const ToolRun r = run_tool("bench consistency --case walkers5/13/all-pairs --json " + ::testing::TempDir() +
+  const comocap::testing::ToolRun r = comocap::testing::run_tool(
+      "bench consistency --case walkers5/13/all-pairs --json " + ::testing::TempDir() +
                              "/comocap_consistency_bad.json");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("walkers3/13/all-pairs"), std::string::npos) << "it lists the cases: " << r.err;
