@@ -1,26 +1,29 @@
 // A bounded inbox of range measurements in front of one tracker. Producers (any thread) append to
 // the "filling" buffer under a mutex; the tracker's owner swaps it with the "draining" buffer under
 // the same mutex and then feeds the tracker outside the lock. Both buffers are allocated at
-// creation, so neither side allocates while running. Only the public C API of comocap.h is used.
+// creation, so neither side allocates while running. The tracker is reached through the public C
+// API of comocap.h only; the inbox handle is one of the SDK's registry (core/handles.hpp), so a
+// NULL, destroyed, forged or other-type inbox handle is refused without being dereferenced.
 #include "inbox.hpp"
 
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <new>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "core/handles.hpp"
+
+namespace comocap::plugin {
 namespace {
 
-constexpr uint64_t kInboxLiveTag = 0xC0C0CA9B0C5ull;
 constexpr uint32_t kMaxCapacity = 16777216u;
+constexpr handles::Kind kKind = handles::Kind::kPluginInbox;
 
-}  // namespace
-
-struct comocap_plugin_inbox_T {
-  uint64_t tag = kInboxLiveTag;
-  comocap_tracker tracker = nullptr;
+struct InboxObject {
+  comocap_tracker tracker = nullptr;  // a handle: the tracker calls refuse it once destroyed
   uint32_t capacity = 0;
 
   std::mutex mutex;  // guards everything down to `stats`
@@ -33,10 +36,12 @@ struct comocap_plugin_inbox_T {
   std::string last_error;
 };
 
-namespace comocap::plugin {
-namespace {
+uintptr_t bits(comocap_plugin_inbox inbox) { return reinterpret_cast<uintptr_t>(inbox); }
 
-bool live(const comocap_plugin_inbox_T* inbox) { return inbox != nullptr && inbox->tag == kInboxLiveTag; }
+// The inbox of a live handle, or nullptr. O(1), lock-free: push may call it from any thread.
+InboxObject* resolve(comocap_plugin_inbox inbox) {
+  return static_cast<InboxObject*>(handles::registry().lookup(bits(inbox), kKind));
+}
 
 std::string describe(const comocap_range_measurement& m) {
   char buf[96];
@@ -60,14 +65,17 @@ comocap_result inbox_create(comocap_tracker tracker, const comocap_plugin_inbox_
   if (c.type != COMOCAP_TYPE_PLUGIN_INBOX_CONFIG) return COMOCAP_ERROR_STRUCTURE_TYPE;
   if (c.capacity == 0 || c.capacity > kMaxCapacity) return COMOCAP_ERROR_CONFIG_INVALID;
   try {
-    auto* inbox = new comocap_plugin_inbox_T();
+    auto inbox = std::make_unique<InboxObject>();
     inbox->tracker = tracker;
     inbox->capacity = c.capacity;
     inbox->filling.resize(c.capacity);
     inbox->draining.resize(c.capacity);
     inbox->last_error.reserve(256);
     inbox->stats.capacity = c.capacity;
-    *out_inbox = inbox;
+    const uintptr_t handle = handles::registry().add(inbox.get(), kKind);
+    if (handle == 0) return COMOCAP_ERROR_OUT_OF_MEMORY;  // the handle table is full
+    inbox.release();
+    *out_inbox = reinterpret_cast<comocap_plugin_inbox>(handle);
     return COMOCAP_SUCCESS;
   } catch (const std::bad_alloc&) {
     return COMOCAP_ERROR_OUT_OF_MEMORY;
@@ -76,15 +84,14 @@ comocap_result inbox_create(comocap_tracker tracker, const comocap_plugin_inbox_
   }
 }
 
-void inbox_destroy(comocap_plugin_inbox inbox) {
-  if (!live(inbox)) return;
-  inbox->tag = 0;
-  delete inbox;
+void inbox_destroy(comocap_plugin_inbox handle) {
+  delete static_cast<InboxObject*>(handles::registry().remove(bits(handle), kKind));
 }
 
-comocap_result inbox_push_ranges(comocap_plugin_inbox inbox, const comocap_range_measurement* ranges,
+comocap_result inbox_push_ranges(comocap_plugin_inbox handle, const comocap_range_measurement* ranges,
                                  uint32_t count) {
-  if (!live(inbox)) return COMOCAP_ERROR_HANDLE_INVALID;
+  InboxObject* inbox = resolve(handle);
+  if (inbox == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (count == 0) return COMOCAP_SUCCESS;
   if (ranges == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   for (uint32_t i = 0; i < count; ++i) {
@@ -111,10 +118,11 @@ comocap_result inbox_push_ranges(comocap_plugin_inbox inbox, const comocap_range
   }
 }
 
-comocap_result inbox_drain(comocap_plugin_inbox inbox, uint32_t* out_delivered, uint32_t* out_refused) {
+comocap_result inbox_drain(comocap_plugin_inbox handle, uint32_t* out_delivered, uint32_t* out_refused) {
   if (out_delivered) *out_delivered = 0;
   if (out_refused) *out_refused = 0;
-  if (!live(inbox)) return COMOCAP_ERROR_HANDLE_INVALID;
+  InboxObject* inbox = resolve(handle);
+  if (inbox == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   try {
     uint32_t count = 0;
     {
@@ -164,8 +172,9 @@ comocap_result inbox_drain(comocap_plugin_inbox inbox, uint32_t* out_delivered, 
   }
 }
 
-comocap_result inbox_get_stats(comocap_plugin_inbox inbox, comocap_plugin_inbox_stats* out_stats) {
-  if (!live(inbox)) return COMOCAP_ERROR_HANDLE_INVALID;
+comocap_result inbox_get_stats(comocap_plugin_inbox handle, comocap_plugin_inbox_stats* out_stats) {
+  InboxObject* inbox = resolve(handle);
+  if (inbox == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (out_stats == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   if (out_stats->type != COMOCAP_TYPE_PLUGIN_INBOX_STATS) return COMOCAP_ERROR_STRUCTURE_TYPE;
   try {
@@ -180,8 +189,10 @@ comocap_result inbox_get_stats(comocap_plugin_inbox inbox, comocap_plugin_inbox_
   }
 }
 
-const char* inbox_last_error(comocap_plugin_inbox inbox) {
-  return live(inbox) ? inbox->last_error.c_str() : "invalid inbox handle";
+const char* inbox_last_error(comocap_plugin_inbox handle) {
+  handles::Check why = handles::Check::kLive;
+  const auto* inbox = static_cast<const InboxObject*>(handles::registry().lookup(bits(handle), kKind, &why));
+  return inbox ? inbox->last_error.c_str() : handles::message(kKind, why);
 }
 
 }  // namespace comocap::plugin

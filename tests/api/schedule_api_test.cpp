@@ -96,7 +96,7 @@ TEST(ScheduleApi, Misuse) {
   EXPECT_EQ(comocap_scheduler_create(nullptr, &s), COMOCAP_ERROR_HANDLE_INVALID);
   EXPECT_EQ(s, nullptr);
   comocap_scheduler_destroy(nullptr);  // a no-op
-  EXPECT_STREQ(comocap_scheduler_last_error(nullptr), "invalid scheduler handle");
+  EXPECT_STREQ(comocap_scheduler_last_error(nullptr), "invalid comocap_scheduler handle (NULL)");
   uint32_t count = 0, ids[4] = {7, 7, 7, 7};
   double gains[4] = {-1, -1, -1, -1};
   comocap_schedule_request r = COMOCAP_SCHEDULE_REQUEST_INIT;

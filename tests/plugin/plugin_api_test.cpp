@@ -557,7 +557,7 @@ TEST_F(Plugin, InboxPushRefusesBadArgumentsAndQueuesNothing) {
   EXPECT_EQ(api_->inbox_get_stats(inbox, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(api_->inbox_get_stats(nullptr, &wrong), COMOCAP_ERROR_HANDLE_INVALID);
   EXPECT_EQ(api_->inbox_drain(nullptr, nullptr, nullptr), COMOCAP_ERROR_HANDLE_INVALID);
-  EXPECT_STREQ(api_->inbox_last_error(nullptr), "invalid inbox handle");
+  EXPECT_STREQ(api_->inbox_last_error(nullptr), "invalid comocap_plugin_inbox handle (NULL)");
   api_->inbox_destroy(inbox);
   api_->tracker_destroy(tracker);
 }

@@ -14,24 +14,34 @@
 
 using comocap::Status;
 using comocap::api::guard;
-using comocap::api::live;
+using comocap::api::invalid_message;
+using comocap::api::publish;
+using comocap::api::resolve;
+using comocap::api::retire;
+using comocap::api::TrackerObject;
 namespace avatar = comocap::avatar;
 namespace retarget = comocap::retarget;
 
-struct comocap_retarget_T;
+namespace {
 
-struct comocap_avatar_T : comocap::api::HandleBase {
+struct RetargetObject;
+
+struct AvatarObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kAvatar;
+  using Handle = comocap_avatar;
   bool loaded = false;
   avatar::Model model;
-  comocap_retarget_T* bound = nullptr;  // the retarget it is bound to
+  RetargetObject* bound = nullptr;  // the retarget it is bound to (which lists it in its avatars)
   uint32_t user_id = 0;
   // The latest pose, sized at load.
   std::vector<float> rotations, translations, world;
   std::vector<std::vector<float>> skinning;
 };
 
-struct comocap_retarget_T : comocap::api::HandleBase {
-  comocap_tracker tracker = nullptr;
+struct RetargetObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kRetarget;
+  using Handle = comocap_retarget;
+  comocap_tracker tracker = nullptr;  // a handle, resolved at each call: a destroyed tracker is refused
   comocap_retarget_config config{};
   retarget::Room room;
   struct User {
@@ -44,10 +54,10 @@ struct comocap_retarget_T : comocap::api::HandleBase {
   };
   std::vector<User> users;
   std::map<uint32_t, retarget::Site> custom_sites;  // by transceiver id
-  std::vector<comocap_avatar> avatars;             // in room avatar order
+  std::vector<AvatarObject*> avatars;              // in room avatar order
 };
 
-namespace {
+constexpr const char* kTrackerGone = "the retarget's tracker was destroyed (destroy the retarget first)";
 
 comocap_result bad_type(comocap::api::HandleBase* h, const char* what) {
   return h->fail(COMOCAP_ERROR_STRUCTURE_TYPE, std::string(what) + " has the wrong structure type tag");
@@ -68,7 +78,7 @@ bool size_ok(comocap::api::HandleBase* h, uint32_t capacity, size_t needed, uint
   return true;
 }
 
-void copy_pose(const retarget::AvatarRetargeter& r, comocap_avatar a) {
+void copy_pose(const retarget::AvatarRetargeter& r, AvatarObject* a) {
   for (size_t n = 0; n < r.node_count(); ++n) {
     const auto& q = r.local_rotation(n);
     const auto& t = r.local_translation(n);
@@ -83,8 +93,8 @@ void copy_pose(const retarget::AvatarRetargeter& r, comocap_avatar a) {
       std::copy(r.skinning(s)[j].data(), r.skinning(s)[j].data() + 16, &a->skinning[s][16 * j]);
 }
 
-void unbind(comocap_avatar a) {
-  comocap_retarget_T* r = a->bound;
+void unbind(AvatarObject* a) {
+  RetargetObject* r = a->bound;
   if (!r) return;
   auto it = std::find(r->avatars.begin(), r->avatars.end(), a);
   if (it != r->avatars.end()) {
@@ -95,7 +105,7 @@ void unbind(comocap_avatar a) {
 }
 
 // Default sites by transceiver name; custom ones override.
-bool site_for(const comocap_retarget_T* r, const comocap::TransceiverDesc& t, retarget::Site* out) {
+bool site_for(const RetargetObject* r, const comocap::TransceiverDesc& t, retarget::Site* out) {
   auto it = r->custom_sites.find(t.id);
   if (it != r->custom_sites.end()) {
     *out = it->second;
@@ -119,24 +129,24 @@ COMOCAP_API comocap_result comocap_avatar_create(comocap_avatar* out_avatar) {
   if (out_avatar == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   *out_avatar = nullptr;
   return guard(nullptr, [&] {
-    *out_avatar = new comocap_avatar_T();
-    return COMOCAP_SUCCESS;
+    *out_avatar = publish(std::make_unique<AvatarObject>());
+    return *out_avatar ? COMOCAP_SUCCESS : COMOCAP_ERROR_OUT_OF_MEMORY;
   });
 }
 
-COMOCAP_API void comocap_avatar_destroy(comocap_avatar a) {
-  if (!live(a)) return;
-  unbind(a);
-  a->tag = 0;
-  delete a;
+COMOCAP_API void comocap_avatar_destroy(comocap_avatar a_h) {
+  std::unique_ptr<AvatarObject> a = retire<AvatarObject>(a_h);
+  if (a) unbind(a.get());
 }
 
-COMOCAP_API const char* comocap_avatar_last_error(comocap_avatar a) {
-  return live(a) ? a->last_error.c_str() : "invalid avatar handle";
+COMOCAP_API const char* comocap_avatar_last_error(comocap_avatar a_h) {
+  const AvatarObject* a = resolve<AvatarObject>(a_h);
+  return a ? a->last_error.c_str() : invalid_message<AvatarObject>(a_h);
 }
 
-COMOCAP_API comocap_result comocap_avatar_load(comocap_avatar a, const comocap_avatar_load_info* info) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_avatar_load(comocap_avatar a_h, const comocap_avatar_load_info* info) {
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (info == nullptr || info->path == nullptr) return a->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "info or info->path is NULL");
     if (info->type != COMOCAP_TYPE_AVATAR_LOAD_INFO) return bad_type(a, "comocap_avatar_load_info");
@@ -164,9 +174,10 @@ COMOCAP_API comocap_result comocap_avatar_load(comocap_avatar a, const comocap_a
   });
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_nodes(comocap_avatar a, uint32_t capacity, uint32_t* out_count,
+COMOCAP_API comocap_result comocap_avatar_get_nodes(comocap_avatar a_h, uint32_t capacity, uint32_t* out_count,
                                                     comocap_avatar_node_info* out) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     comocap_result r;
@@ -193,8 +204,9 @@ COMOCAP_API comocap_result comocap_avatar_get_nodes(comocap_avatar a, uint32_t c
   });
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_bone_node(comocap_avatar a, comocap_human_bone bone, int32_t* out_node) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_avatar_get_bone_node(comocap_avatar a_h, comocap_human_bone bone, int32_t* out_node) {
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     if (out_node == nullptr || bone < 0 || bone >= COMOCAP_BONE_COUNT)
@@ -204,17 +216,19 @@ COMOCAP_API comocap_result comocap_avatar_get_bone_node(comocap_avatar a, comoca
   });
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_skin_count(comocap_avatar a, uint32_t* out_count) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_avatar_get_skin_count(comocap_avatar a_h, uint32_t* out_count) {
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (out_count == nullptr) return a->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_count is NULL");
   if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
   *out_count = static_cast<uint32_t>(a->model.skins.size());
   return a->ok();
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_skin_joints(comocap_avatar a, uint32_t skin, uint32_t capacity,
+COMOCAP_API comocap_result comocap_avatar_get_skin_joints(comocap_avatar a_h, uint32_t skin, uint32_t capacity,
                                                           uint32_t* out_count, int32_t* out_nodes) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     if (skin >= a->model.skins.size()) return a->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "skin " + std::to_string(skin) + " does not exist");
@@ -227,9 +241,10 @@ COMOCAP_API comocap_result comocap_avatar_get_skin_joints(comocap_avatar a, uint
   });
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_local_transforms(comocap_avatar a, uint32_t capacity, uint32_t* out_count,
+COMOCAP_API comocap_result comocap_avatar_get_local_transforms(comocap_avatar a_h, uint32_t capacity, uint32_t* out_count,
                                                                float* out_rotations, float* out_translations) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     comocap_result r;
@@ -241,9 +256,10 @@ COMOCAP_API comocap_result comocap_avatar_get_local_transforms(comocap_avatar a,
   });
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_world_matrices(comocap_avatar a, uint32_t capacity, uint32_t* out_count,
+COMOCAP_API comocap_result comocap_avatar_get_world_matrices(comocap_avatar a_h, uint32_t capacity, uint32_t* out_count,
                                                              float* out_matrices) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     comocap_result r;
@@ -254,9 +270,10 @@ COMOCAP_API comocap_result comocap_avatar_get_world_matrices(comocap_avatar a, u
   });
 }
 
-COMOCAP_API comocap_result comocap_avatar_get_skinning_matrices(comocap_avatar a, uint32_t skin, uint32_t capacity,
+COMOCAP_API comocap_result comocap_avatar_get_skinning_matrices(comocap_avatar a_h, uint32_t skin, uint32_t capacity,
                                                                 uint32_t* out_count, float* out_matrices) {
-  if (!live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+  AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(a, [&] {
     if (!a->loaded) return a->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     if (skin >= a->skinning.size()) return a->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "skin " + std::to_string(skin) + " does not exist");
@@ -270,11 +287,12 @@ COMOCAP_API comocap_result comocap_avatar_get_skinning_matrices(comocap_avatar a
 
 /* ---- retargeting ---------------------------------------------------------------------------- */
 
-COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker, const comocap_retarget_config* config,
+COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker_h, const comocap_retarget_config* config,
                                                    comocap_retarget* out) {
   if (out == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   *out = nullptr;
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     const comocap_retarget_config defaults = COMOCAP_RETARGET_CONFIG_INIT;
     const comocap_retarget_config& c = config ? *config : defaults;
@@ -287,32 +305,36 @@ COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker, cons
     if (!s) return tracker->fail(s);
     if (c.calibration_frames < 1 || c.calibration_frames > 10000 || c.iterations < 1 || c.iterations > 100)
       return tracker->fail(COMOCAP_ERROR_CONFIG_INVALID, "retarget: calibration_frames must be 1..10000 and iterations 1..100");
-    std::unique_ptr<comocap_retarget_T> r(new comocap_retarget_T());
-    r->tracker = tracker;
+    auto r = std::make_unique<RetargetObject>();
+    r->tracker = tracker_h;
     r->config = c;
     r->room.set_contact_config(contacts);
-    *out = r.release();
+    *out = publish(std::move(r));
+    if (*out == nullptr) return tracker->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
     return tracker->ok();
   });
 }
 
-COMOCAP_API void comocap_retarget_destroy(comocap_retarget r) {
-  if (!live(r)) return;
-  for (comocap_avatar a : r->avatars) a->bound = nullptr;
-  r->tag = 0;
-  delete r;
+COMOCAP_API void comocap_retarget_destroy(comocap_retarget r_h) {
+  std::unique_ptr<RetargetObject> r = retire<RetargetObject>(r_h);
+  if (r)
+    for (AvatarObject* a : r->avatars) a->bound = nullptr;
 }
 
-COMOCAP_API const char* comocap_retarget_last_error(comocap_retarget r) {
-  return live(r) ? r->last_error.c_str() : "invalid retarget handle";
+COMOCAP_API const char* comocap_retarget_last_error(comocap_retarget r_h) {
+  const RetargetObject* r = resolve<RetargetObject>(r_h);
+  return r ? r->last_error.c_str() : invalid_message<RetargetObject>(r_h);
 }
 
-COMOCAP_API comocap_result comocap_retarget_set_site(comocap_retarget r, uint32_t id, const comocap_retarget_site* site) {
-  if (!live(r)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_retarget_set_site(comocap_retarget r_h, uint32_t id, const comocap_retarget_site* site) {
+  RetargetObject* r = resolve<RetargetObject>(r_h);
+  if (r == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(r, [&] {
     if (site == nullptr) return r->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "site is NULL");
     if (site->type != COMOCAP_TYPE_RETARGET_SITE) return bad_type(r, "comocap_retarget_site");
-    const comocap::Rig& rig = tracker_of(r->tracker)->rig();
+    const comocap::filter::Tracker* tracker = comocap::api::tracker_of(r->tracker);
+    if (tracker == nullptr) return r->fail(COMOCAP_ERROR_HANDLE_INVALID, kTrackerGone);
+    const comocap::Rig& rig = tracker->rig();
     const int ti = rig.transceiver_index(id);
     if (ti < 0) return r->fail(COMOCAP_ERROR_UNKNOWN_ID, "transceiver " + std::to_string(id) + " is not in the rig");
     const comocap::TransceiverDesc& t = rig.transceivers()[ti];
@@ -336,12 +358,17 @@ COMOCAP_API comocap_result comocap_retarget_set_site(comocap_retarget r, uint32_
   });
 }
 
-COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget r, comocap_avatar a, uint32_t user_id) {
-  if (!live(r) || !live(a)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget r_h, comocap_avatar a_h, uint32_t user_id) {
+  RetargetObject* r = resolve<RetargetObject>(r_h);
+  if (r == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  AvatarObject* a = resolve<AvatarObject>(a_h);
   return guard(r, [&] {
+    if (a == nullptr) return r->fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<AvatarObject>(a_h));
+    const comocap::filter::Tracker* tracker = comocap::api::tracker_of(r->tracker);
+    if (tracker == nullptr) return r->fail(COMOCAP_ERROR_HANDLE_INVALID, kTrackerGone);
     if (!a->loaded) return r->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is not loaded");
     if (a->bound) return r->fail(COMOCAP_ERROR_CALL_ORDER, "the avatar is already bound");
-    const comocap::Rig& rig = tracker_of(r->tracker)->rig();
+    const comocap::Rig& rig = tracker->rig();
     if (rig.user_index(user_id) < 0) return r->fail(COMOCAP_ERROR_UNKNOWN_ID, "user " + std::to_string(user_id) + " is not in the rig");
     std::unique_ptr<retarget::AvatarRetargeter> posed;
     Status s = retarget::AvatarRetargeter::create(a->model, &posed);
@@ -349,7 +376,7 @@ COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget r, comocap_ava
     auto user = std::find_if(r->users.begin(), r->users.end(), [&](const auto& u) { return u.user_id == user_id; });
     int person = -1;
     if (user == r->users.end()) {
-      comocap_retarget_T::User u;
+      RetargetObject::User u;
       u.user_id = user_id;
       std::vector<retarget::Site> sites;
       std::vector<std::string> unknown;
@@ -384,11 +411,12 @@ COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget r, comocap_ava
   });
 }
 
-COMOCAP_API comocap_result comocap_retarget_update(comocap_retarget r) {
-  if (!live(r)) return COMOCAP_ERROR_HANDLE_INVALID;
-  if (!live(r->tracker)) return r->fail(COMOCAP_ERROR_HANDLE_INVALID, "the tracker was destroyed");
+COMOCAP_API comocap_result comocap_retarget_update(comocap_retarget r_h) {
+  RetargetObject* r = resolve<RetargetObject>(r_h);
+  if (r == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(r, [&] {
-    const comocap::filter::Tracker* tracker = tracker_of(r->tracker);
+    const comocap::filter::Tracker* tracker = comocap::api::tracker_of(r->tracker);
+    if (tracker == nullptr) return r->fail(COMOCAP_ERROR_HANDLE_INVALID, kTrackerGone);
     bool all = true;
     for (auto& u : r->users) {
       bool complete = true;
@@ -428,8 +456,9 @@ COMOCAP_API comocap_result comocap_retarget_update(comocap_retarget r) {
   });
 }
 
-COMOCAP_API comocap_result comocap_retarget_get_joint_positions(comocap_retarget r, uint32_t user_id, double out[COMOCAP_BONE_COUNT * 3]) {
-  if (!live(r)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_retarget_get_joint_positions(comocap_retarget r_h, uint32_t user_id, double out[COMOCAP_BONE_COUNT * 3]) {
+  RetargetObject* r = resolve<RetargetObject>(r_h);
+  if (r == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(r, [&] {
     if (out == nullptr) return r->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_positions is NULL");
     auto user = std::find_if(r->users.begin(), r->users.end(), [&](const auto& u) { return u.user_id == user_id; });

@@ -1,5 +1,5 @@
-// Shared machinery of the C entry points: handle objects, the exception firewall and the
-// last-error message. Every extern "C" function in api/ goes through guard().
+// Shared machinery of the C entry points: handle objects and their registry, the exception
+// firewall and the last-error message. Every extern "C" function in api/ goes through guard().
 #pragma once
 
 #include <cstring>
@@ -9,18 +9,19 @@
 #include <string>
 
 #include "comocap/comocap.h"
+#include "core/handles.hpp"
 #include "core/rig.hpp"
 #include "core/status.hpp"
 #include "filter/tracker.hpp"
 
 namespace comocap::api {
 
-// A live handle carries this tag; destroy clears it, so a stale handle is refused (best effort:
-// using freed memory stays undefined behaviour, this only catches the common mistakes).
-inline constexpr uint64_t kLiveTag = 0xC0C0CA9A11FEull;
-
+// Every object behind a handle derives from HandleBase and names its kind and public handle type:
+//   struct TrackerObject : HandleBase { static constexpr handles::Kind kKind = ...; using Handle = comocap_tracker; };
+// The public struct comocap_*_T types stay incomplete: a handle is a registry value
+// (core/handles.hpp), never the object's address, so `handle->member` does not compile and every
+// entry point goes through resolve<>() (which never dereferences the handle).
 struct HandleBase {
-  uint64_t tag = kLiveTag;
   std::string last_error;
   comocap_result fail(const Status& s) {
     last_error = s.message();
@@ -36,10 +37,45 @@ struct HandleBase {
   }
 };
 
-template <typename H>
-bool live(const H* h) {
-  return h != nullptr && h->tag == kLiveTag;
+template <typename Handle>
+uintptr_t handle_bits(Handle h) {
+  return reinterpret_cast<uintptr_t>(h);
 }
+
+// The object of a live handle of Obj's kind, or nullptr (NULL, destroyed, forged, another kind;
+// *why says which). O(1), lock-free, no allocation.
+template <typename Obj>
+Obj* resolve(typename Obj::Handle h, handles::Check* why = nullptr) noexcept {
+  return static_cast<Obj*>(handles::registry().lookup(handle_bits(h), Obj::kKind, why));
+}
+
+// The static message for a handle of Obj's kind that does not resolve ("invalid comocap_tracker
+// handle (destroyed)").
+template <typename Obj>
+const char* invalid_message(typename Obj::Handle h) noexcept {
+  handles::Check why = handles::Check::kLive;
+  (void)handles::registry().lookup(handle_bits(h), Obj::kKind, &why);
+  return handles::message(Obj::kKind, why);
+}
+
+// Registers a new object and returns its handle; on a full table deletes it and returns NULL
+// (the create call then gives COMOCAP_ERROR_OUT_OF_MEMORY).
+template <typename Obj>
+typename Obj::Handle publish(std::unique_ptr<Obj> object) noexcept {
+  const uintptr_t h = handles::registry().add(object.get(), Obj::kKind);
+  if (h == 0) return nullptr;
+  object.release();
+  return reinterpret_cast<typename Obj::Handle>(h);
+}
+
+// Unregisters a live handle and returns its object for the caller to delete (nullptr, and nothing
+// changes, for a NULL, destroyed, forged or other-kind handle: destroying one is harmless).
+template <typename Obj>
+std::unique_ptr<Obj> retire(typename Obj::Handle h) noexcept {
+  return std::unique_ptr<Obj>(static_cast<Obj*>(handles::registry().remove(handle_bits(h), Obj::kKind)));
+}
+
+inline constexpr const char* kHandleTableFull = "the handle table is full (limits::kMaxLiveHandles live handles)";
 
 // Runs body, turning any exception into a result code (bad_alloc into OUT_OF_MEMORY).
 template <typename F>
@@ -81,17 +117,22 @@ inline Mat3 mat_from(const double in[9]) {
   return m;
 }
 
-}  // namespace comocap::api
-
-struct comocap_rig_T : comocap::api::HandleBase {
+struct RigObject : HandleBase {
+  static constexpr handles::Kind kKind = handles::Kind::kRig;
+  using Handle = comocap_rig;
   comocap::Rig rig;
 };
 
-struct comocap_tracker_T : comocap::api::HandleBase {
+struct TrackerObject : HandleBase {
+  static constexpr handles::Kind kKind = handles::Kind::kTracker;
+  using Handle = comocap_tracker;
   std::unique_ptr<comocap::filter::Tracker> tracker;
 };
 
-// For other api/ files: the tracker inside a handle (nullptr when not live).
-inline comocap::filter::Tracker* tracker_of(comocap_tracker t) {
-  return comocap::api::live(t) ? t->tracker.get() : nullptr;
+// For other api/ files: the filter inside a tracker handle (nullptr when the handle is not live).
+inline comocap::filter::Tracker* tracker_of(comocap_tracker t) noexcept {
+  TrackerObject* o = resolve<TrackerObject>(t);
+  return o ? o->tracker.get() : nullptr;
 }
+
+}  // namespace comocap::api

@@ -10,22 +10,30 @@
 
 using comocap::Status;
 using comocap::api::guard;
-using comocap::api::live;
+using comocap::api::invalid_message;
+using comocap::api::publish;
+using comocap::api::resolve;
+using comocap::api::retire;
+using comocap::api::RigObject;
 namespace io = comocap::io;
 
-struct comocap_recorder_T : comocap::api::HandleBase {
+namespace {
+
+struct RecorderObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kRecorder;
+  using Handle = comocap_recorder;
   std::unique_ptr<io::RecordingWriter> writer;
 };
 
-struct comocap_source_T : comocap::api::HandleBase {
+struct SourceObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kSource;
+  using Handle = comocap_source;
   std::unique_ptr<io::Source> source;
-  comocap_tracker tracker = nullptr;
+  comocap_tracker tracker = nullptr;  // handles, resolved at each use: a destroyed one is refused
   std::unique_ptr<io::TrackerSink> sink;
   comocap_recorder recorder = nullptr;
   // The producer side may run on other threads: its own messages stay out of last_error.
 };
-
-namespace {
 
 thread_local std::string g_create_error;
 
@@ -74,11 +82,12 @@ void copy_stats(const io::SenderStats& s, comocap_sender_stats* out) {
 }
 
 // Connects the source's sink to the tracker's current object and the recorder as observer.
-comocap_result engine_side(comocap_source source) {
-  comocap::filter::Tracker* t = tracker_of(source->tracker);
+comocap_result engine_side(SourceObject* source) {
+  comocap::filter::Tracker* t = comocap::api::tracker_of(source->tracker);
   if (!t) return source->fail(COMOCAP_ERROR_CALL_ORDER, "no live tracker attached (comocap_source_attach)");
   if (!source->sink) source->sink = std::make_unique<io::TrackerSink>(t);
-  source->source->ingest().set_observer(live(source->recorder) ? source->recorder->writer.get() : nullptr);
+  RecorderObject* recorder = resolve<RecorderObject>(source->recorder);
+  source->source->ingest().set_observer(recorder ? recorder->writer.get() : nullptr);
   return COMOCAP_SUCCESS;
 }
 
@@ -113,37 +122,39 @@ COMOCAP_API comocap_result comocap_source_create(const char* url, const comocap_
     sc.ingest.mode = c.apply_mode == COMOCAP_APPLY_PUSH ? io::ApplyMode::Push : io::ApplyMode::Stepped;
     sc.ingest.senders.assign(c.senders, c.senders + c.sender_count);
     sc.realtime = c.realtime != 0;
-    std::unique_ptr<comocap_source_T> handle(new comocap_source_T());
+    auto object = std::make_unique<SourceObject>();
     const std::string u(url);
-    Status s = u == "push:" ? io::Source::create_push(sc, &handle->source) : io::Source::create(u, sc, &handle->source);
+    Status s = u == "push:" ? io::Source::create_push(sc, &object->source) : io::Source::create(u, sc, &object->source);
     if (!s) return create_failed(s);
-    *out_source = handle.release();
+    *out_source = publish(std::move(object));  // a full table: the source (and its thread) is stopped
+    if (*out_source == nullptr) return create_failed({COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull});
     return COMOCAP_SUCCESS;
   });
 }
 
-COMOCAP_API void comocap_source_destroy(comocap_source source) {
-  if (!live(source)) return;
-  source->tag = 0;
-  delete source;
+COMOCAP_API void comocap_source_destroy(comocap_source source) { retire<SourceObject>(source); }
+
+COMOCAP_API const char* comocap_source_last_error(comocap_source source_h) {
+  const SourceObject* source = resolve<SourceObject>(source_h);
+  return source ? source->last_error.c_str() : invalid_message<SourceObject>(source_h);
 }
 
-COMOCAP_API const char* comocap_source_last_error(comocap_source source) {
-  return live(source) ? source->last_error.c_str() : "invalid source handle";
-}
-
-COMOCAP_API comocap_result comocap_source_get_local_port(comocap_source source, uint16_t* out_port) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
-  if (!out_port) return source->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_port is NULL");
-  *out_port = source->source->local_port();
-  return source->ok();
-}
-
-COMOCAP_API comocap_result comocap_source_attach(comocap_source source, comocap_tracker tracker) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_source_get_local_port(comocap_source source_h, uint16_t* out_port) {
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(source, [&] {
-    if (tracker != nullptr && !tracker_of(tracker)) {
-      return source->fail(COMOCAP_ERROR_HANDLE_INVALID, "tracker handle is not live");
+    if (!out_port) return source->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_port is NULL");
+    *out_port = source->source->local_port();
+    return source->ok();
+  });
+}
+
+COMOCAP_API comocap_result comocap_source_attach(comocap_source source_h, comocap_tracker tracker) {
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  return guard(source, [&] {
+    if (tracker != nullptr && !comocap::api::tracker_of(tracker)) {
+      return source->fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<comocap::api::TrackerObject>(tracker));
     }
     source->tracker = tracker;
     source->sink.reset();
@@ -151,10 +162,11 @@ COMOCAP_API comocap_result comocap_source_attach(comocap_source source, comocap_
   });
 }
 
-COMOCAP_API comocap_result comocap_source_drain(comocap_source source, uint32_t max_records,
+COMOCAP_API comocap_result comocap_source_drain(comocap_source source_h, uint32_t max_records,
                                                 uint32_t* out_applied) {
   if (out_applied) *out_applied = 0;
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(source, [&] {
     const comocap_result r = engine_side(source);
     if (r != COMOCAP_SUCCESS) return r;
@@ -166,9 +178,10 @@ COMOCAP_API comocap_result comocap_source_drain(comocap_source source, uint32_t 
   });
 }
 
-COMOCAP_API comocap_result comocap_source_finish(comocap_source source, uint32_t* out_applied) {
+COMOCAP_API comocap_result comocap_source_finish(comocap_source source_h, uint32_t* out_applied) {
   if (out_applied) *out_applied = 0;
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(source, [&] {
     const comocap_result r = engine_side(source);
     if (r != COMOCAP_SUCCESS) return r;
@@ -178,9 +191,10 @@ COMOCAP_API comocap_result comocap_source_finish(comocap_source source, uint32_t
   });
 }
 
-COMOCAP_API comocap_result comocap_source_wait(comocap_source source, double timeout_s, int32_t* out_ready) {
+COMOCAP_API comocap_result comocap_source_wait(comocap_source source_h, double timeout_s, int32_t* out_ready) {
   if (out_ready) *out_ready = 0;
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (!std::isfinite(timeout_s) || timeout_s < 0.0) return COMOCAP_ERROR_INVALID_ARGUMENT;
   return guard(nullptr, [&] {
     const bool ready = source->source->ingest().wait(timeout_s);
@@ -189,8 +203,9 @@ COMOCAP_API comocap_result comocap_source_wait(comocap_source source, double tim
   });
 }
 
-COMOCAP_API comocap_result comocap_source_push_datagram(comocap_source source, const void* data, size_t size) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_source_push_datagram(comocap_source source_h, const void* data, size_t size) {
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (data == nullptr && size > 0) return COMOCAP_ERROR_INVALID_ARGUMENT;
   // Producer side: no last-error message here (it may run beside the engine side).
   return guard(nullptr, [&] {
@@ -199,9 +214,10 @@ COMOCAP_API comocap_result comocap_source_push_datagram(comocap_source source, c
   });
 }
 
-COMOCAP_API comocap_result comocap_source_push_ranges(comocap_source source, uint32_t sender, uint32_t sequence,
+COMOCAP_API comocap_result comocap_source_push_ranges(comocap_source source_h, uint32_t sender, uint32_t sequence,
                                                       const comocap_range_measurement* ranges, uint32_t count) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(nullptr, [&] {
     const Status s = check_ranges(ranges, count);
     if (!s) return s.code();
@@ -223,9 +239,10 @@ COMOCAP_API comocap_result comocap_source_push_ranges(comocap_source source, uin
   });
 }
 
-COMOCAP_API comocap_result comocap_source_get_sender_stats(comocap_source source, uint32_t capacity,
+COMOCAP_API comocap_result comocap_source_get_sender_stats(comocap_source source_h, uint32_t capacity,
                                                            uint32_t* out_count, comocap_sender_stats* out_stats) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (!out_count) return COMOCAP_ERROR_INVALID_ARGUMENT;
   return guard(nullptr, [&] {
     const auto stats = source->source->ingest().sender_stats();
@@ -241,8 +258,9 @@ COMOCAP_API comocap_result comocap_source_get_sender_stats(comocap_source source
   });
 }
 
-COMOCAP_API comocap_result comocap_source_get_totals(comocap_source source, comocap_source_totals* out) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_source_get_totals(comocap_source source_h, comocap_source_totals* out) {
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (!out) return COMOCAP_ERROR_INVALID_ARGUMENT;
   if (out->type != COMOCAP_TYPE_SOURCE_TOTALS || out->all.type != COMOCAP_TYPE_SENDER_STATS) {
     return COMOCAP_ERROR_STRUCTURE_TYPE;
@@ -263,9 +281,12 @@ COMOCAP_API comocap_result comocap_source_get_totals(comocap_source source, como
   });
 }
 
-COMOCAP_API comocap_result comocap_source_get_rig(comocap_source source, comocap_rig rig) {
-  if (!live(source) || !live(rig)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_source_get_rig(comocap_source source_h, comocap_rig rig_h) {
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  RigObject* rig = resolve<RigObject>(rig_h);
   return guard(source, [&] {
+    if (rig == nullptr) return source->fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<RigObject>(rig_h));
     const io::Recording* rec = source->source->recording();
     if (!rec || !rec->has_rig) return source->fail(COMOCAP_NOT_READY, "this source carries no rig");
     if (!rig->rig.users().empty() || !rig->rig.transceivers().empty()) {
@@ -276,22 +297,29 @@ COMOCAP_API comocap_result comocap_source_get_rig(comocap_source source, comocap
   });
 }
 
-COMOCAP_API comocap_result comocap_source_set_recorder(comocap_source source, comocap_recorder recorder) {
-  if (!live(source)) return COMOCAP_ERROR_HANDLE_INVALID;
-  if (recorder != nullptr && !live(recorder)) return source->fail(COMOCAP_ERROR_HANDLE_INVALID, "recorder is not live");
-  source->recorder = recorder;
-  source->source->ingest().set_observer(recorder ? recorder->writer.get() : nullptr);
-  return source->ok();
+COMOCAP_API comocap_result comocap_source_set_recorder(comocap_source source_h, comocap_recorder recorder) {
+  SourceObject* source = resolve<SourceObject>(source_h);
+  if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  return guard(source, [&] {
+    RecorderObject* object = resolve<RecorderObject>(recorder);
+    if (recorder != nullptr && object == nullptr) {
+      return source->fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<RecorderObject>(recorder));
+    }
+    source->recorder = recorder;
+    source->source->ingest().set_observer(object ? object->writer.get() : nullptr);
+    return source->ok();
+  });
 }
 
-COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig rig,
+COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig rig_h,
                                                    const comocap_recorder_config* config,
                                                    comocap_recorder* out_recorder) {
   if (out_recorder == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   *out_recorder = nullptr;
   g_create_error.clear();
-  if (!live(rig)) return create_failed({COMOCAP_ERROR_HANDLE_INVALID, "rig handle is not live"});
+  const RigObject* rig = resolve<RigObject>(rig_h);
   return guard(nullptr, [&] {
+    if (rig == nullptr) return create_failed({COMOCAP_ERROR_HANDLE_INVALID, invalid_message<RigObject>(rig_h)});
     if (path == nullptr) return create_failed({COMOCAP_ERROR_INVALID_ARGUMENT, "path is NULL"});
     const comocap_recorder_config defaults = COMOCAP_RECORDER_CONFIG_INIT;
     const comocap_recorder_config& c = config ? *config : defaults;
@@ -302,27 +330,26 @@ COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig
     rc.flush_period = c.flush_period;
     rc.max_chunk_records = c.max_chunk_records;
     rc.sync = c.sync != 0;
-    std::unique_ptr<comocap_recorder_T> handle(new comocap_recorder_T());
-    const Status s = io::RecordingWriter::create(path, rig->rig, rc, &handle->writer);
+    auto object = std::make_unique<RecorderObject>();
+    const Status s = io::RecordingWriter::create(path, rig->rig, rc, &object->writer);
     if (!s) return create_failed(s);
-    *out_recorder = handle.release();
+    *out_recorder = publish(std::move(object));
+    if (*out_recorder == nullptr) return create_failed({COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull});
     return COMOCAP_SUCCESS;
   });
 }
 
-COMOCAP_API void comocap_recorder_destroy(comocap_recorder recorder) {
-  if (!live(recorder)) return;
-  recorder->tag = 0;
-  delete recorder;
+COMOCAP_API void comocap_recorder_destroy(comocap_recorder recorder) { retire<RecorderObject>(recorder); }
+
+COMOCAP_API const char* comocap_recorder_last_error(comocap_recorder recorder_h) {
+  const RecorderObject* recorder = resolve<RecorderObject>(recorder_h);
+  return recorder ? recorder->last_error.c_str() : invalid_message<RecorderObject>(recorder_h);
 }
 
-COMOCAP_API const char* comocap_recorder_last_error(comocap_recorder recorder) {
-  return live(recorder) ? recorder->last_error.c_str() : "invalid recorder handle";
-}
-
-COMOCAP_API comocap_result comocap_recorder_write_ranges(comocap_recorder recorder,
+COMOCAP_API comocap_result comocap_recorder_write_ranges(comocap_recorder recorder_h,
                                                          const comocap_range_measurement* ranges, uint32_t count) {
-  if (!live(recorder)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RecorderObject* recorder = resolve<RecorderObject>(recorder_h);
+  if (recorder == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(recorder, [&] {
     const Status s = check_ranges(ranges, count);
     if (!s) return recorder->fail(s);
@@ -336,17 +363,19 @@ COMOCAP_API comocap_result comocap_recorder_write_ranges(comocap_recorder record
   });
 }
 
-COMOCAP_API comocap_result comocap_recorder_flush(comocap_recorder recorder) {
-  if (!live(recorder)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_recorder_flush(comocap_recorder recorder_h) {
+  RecorderObject* recorder = resolve<RecorderObject>(recorder_h);
+  if (recorder == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(recorder, [&] {
     const Status s = recorder->writer->flush();
     return s ? recorder->ok() : recorder->fail(s);
   });
 }
 
-COMOCAP_API comocap_result comocap_recorder_get_counts(comocap_recorder recorder, uint64_t* out_chunks,
+COMOCAP_API comocap_result comocap_recorder_get_counts(comocap_recorder recorder_h, uint64_t* out_chunks,
                                                        uint64_t* out_records) {
-  if (!live(recorder)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RecorderObject* recorder = resolve<RecorderObject>(recorder_h);
+  if (recorder == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (out_chunks) *out_chunks = recorder->writer->chunks_written();
   if (out_records) *out_records = recorder->writer->records_written();
   return COMOCAP_SUCCESS;

@@ -6,45 +6,53 @@
 #include "filter/schedule.hpp"
 
 using comocap::api::guard;
-using comocap::api::live;
+using comocap::api::invalid_message;
+using comocap::api::publish;
+using comocap::api::resolve;
+using comocap::api::retire;
+using comocap::api::TrackerObject;
 namespace filter = comocap::filter;
 
-struct comocap_scheduler_T : comocap::api::HandleBase {
-  comocap_tracker tracker = nullptr;  // checked at each call: a destroyed tracker is refused
+namespace {
+struct SchedulerObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kScheduler;
+  using Handle = comocap_scheduler;
+  comocap_tracker tracker = nullptr;  // a handle, resolved at each call: a destroyed tracker is refused
   std::unique_ptr<filter::Scheduler> scheduler;
 };
+}  // namespace
 
-COMOCAP_API comocap_result comocap_scheduler_create(comocap_tracker tracker, comocap_scheduler* out_scheduler) {
+COMOCAP_API comocap_result comocap_scheduler_create(comocap_tracker tracker_h, comocap_scheduler* out_scheduler) {
   if (out_scheduler == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   *out_scheduler = nullptr;
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
-    std::unique_ptr<comocap_scheduler_T> handle(new comocap_scheduler_T());
-    handle->tracker = tracker;
-    const comocap::Status s = filter::Scheduler::create(*tracker->tracker, &handle->scheduler);
+    auto object = std::make_unique<SchedulerObject>();
+    object->tracker = tracker_h;
+    const comocap::Status s = filter::Scheduler::create(*tracker->tracker, &object->scheduler);
     if (!s) return tracker->fail(s);
-    *out_scheduler = handle.release();
+    *out_scheduler = publish(std::move(object));
+    if (*out_scheduler == nullptr) return tracker->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
     return tracker->ok();
   });
 }
 
-COMOCAP_API void comocap_scheduler_destroy(comocap_scheduler scheduler) {
-  if (!live(scheduler)) return;
-  scheduler->tag = 0;
-  delete scheduler;
+COMOCAP_API void comocap_scheduler_destroy(comocap_scheduler scheduler) { retire<SchedulerObject>(scheduler); }
+
+COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler_h) {
+  const SchedulerObject* scheduler = resolve<SchedulerObject>(scheduler_h);
+  return scheduler ? scheduler->last_error.c_str() : invalid_message<SchedulerObject>(scheduler_h);
 }
 
-COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler) {
-  return live(scheduler) ? scheduler->last_error.c_str() : "invalid scheduler handle";
-}
-
-COMOCAP_API comocap_result comocap_scheduler_choose(comocap_scheduler scheduler,
+COMOCAP_API comocap_result comocap_scheduler_choose(comocap_scheduler scheduler_h,
                                                     const comocap_schedule_request* request,
                                                     uint32_t capacity, uint32_t* out_count,
                                                     uint32_t* out_ids, double* out_gains) {
-  if (!live(scheduler)) return COMOCAP_ERROR_HANDLE_INVALID;
+  SchedulerObject* scheduler = resolve<SchedulerObject>(scheduler_h);
+  if (scheduler == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scheduler, [&] {
-    if (!live(scheduler->tracker)) {
+    if (comocap::api::tracker_of(scheduler->tracker) == nullptr) {
       return scheduler->fail(COMOCAP_ERROR_HANDLE_INVALID, "the scheduler's tracker was destroyed");
     }
     if (out_count == nullptr) return scheduler->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_count is NULL");

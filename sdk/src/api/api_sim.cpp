@@ -9,14 +9,20 @@
 
 using comocap::Status;
 using comocap::api::guard;
-using comocap::api::live;
+using comocap::api::invalid_message;
+using comocap::api::publish;
+using comocap::api::resolve;
+using comocap::api::retire;
+using comocap::api::RigObject;
 namespace sim = comocap::sim;
 
-struct comocap_sim_scenario_T : comocap::api::HandleBase {
+namespace {
+
+struct ScenarioObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kSimScenario;
+  using Handle = comocap_sim_scenario;
   std::unique_ptr<sim::Scenario> scenario;
 };
-
-namespace {
 
 void copy_error(const std::string& message, char* out, size_t capacity) {
   if (out == nullptr || capacity == 0) return;
@@ -64,9 +70,13 @@ comocap_result finish_create(const Status& s, std::unique_ptr<sim::Scenario> mad
     copy_error(s.message(), error_message, error_capacity);
     return s.code();
   }
-  auto* h = new comocap_sim_scenario_T();
-  h->scenario = std::move(made);
-  *out = h;
+  auto object = std::make_unique<ScenarioObject>();
+  object->scenario = std::move(made);
+  *out = publish(std::move(object));
+  if (*out == nullptr) {
+    copy_error(comocap::api::kHandleTableFull, error_message, error_capacity);
+    return COMOCAP_ERROR_OUT_OF_MEMORY;
+  }
   copy_error("", error_message, error_capacity);
   return COMOCAP_SUCCESS;
 }
@@ -96,7 +106,7 @@ int user_index(const sim::Scenario& s, uint32_t user_id) {
 
 // The two-call idiom's common part: count, capacity check, element type check.
 template <typename T>
-comocap_result array_prelude(comocap_sim_scenario h, uint32_t n, uint32_t capacity, uint32_t* out_count,
+comocap_result array_prelude(ScenarioObject* h, uint32_t n, uint32_t capacity, uint32_t* out_count,
                              T* out, comocap_structure_type type, const char* what, bool* write) {
   *write = false;
   if (out_count == nullptr) return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_count is NULL");
@@ -162,20 +172,17 @@ COMOCAP_API comocap_result comocap_sim_scenario_create_csv(const char* csv_path,
   });
 }
 
-COMOCAP_API void comocap_sim_scenario_destroy(comocap_sim_scenario scenario) {
-  if (!live(scenario)) return;
-  scenario->tag = 0;
-  delete scenario;
+COMOCAP_API void comocap_sim_scenario_destroy(comocap_sim_scenario scenario) { retire<ScenarioObject>(scenario); }
+
+COMOCAP_API const char* comocap_sim_scenario_last_error(comocap_sim_scenario scenario_h) {
+  const ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  return scenario ? scenario->last_error.c_str() : invalid_message<ScenarioObject>(scenario_h);
 }
 
-COMOCAP_API const char* comocap_sim_scenario_last_error(comocap_sim_scenario scenario) {
-  if (!live(scenario)) return "invalid scenario handle";
-  return scenario->last_error.c_str();
-}
-
-COMOCAP_API comocap_result comocap_sim_scenario_get_info(comocap_sim_scenario scenario,
+COMOCAP_API comocap_result comocap_sim_scenario_get_info(comocap_sim_scenario scenario_h,
                                                          comocap_sim_info* out_info) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     if (out_info == nullptr) return scenario->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_info is NULL");
     if (out_info->type != COMOCAP_TYPE_SIM_INFO) {
@@ -195,21 +202,24 @@ COMOCAP_API comocap_result comocap_sim_scenario_get_info(comocap_sim_scenario sc
   });
 }
 
-COMOCAP_API comocap_result comocap_sim_scenario_create_rig(comocap_sim_scenario scenario,
+COMOCAP_API comocap_result comocap_sim_scenario_create_rig(comocap_sim_scenario scenario_h,
                                                            comocap_rig* out_rig) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     if (out_rig == nullptr) return scenario->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_rig is NULL");
     *out_rig = nullptr;
-    auto* r = new comocap_rig_T();
+    auto r = std::make_unique<RigObject>();
     r->rig = scenario->scenario->rig();
-    *out_rig = r;
+    *out_rig = publish(std::move(r));
+    if (*out_rig == nullptr) return scenario->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
     return scenario->ok();
   });
 }
 
-COMOCAP_API comocap_result comocap_sim_scenario_step(comocap_sim_scenario scenario, double* out_time) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_sim_scenario_step(comocap_sim_scenario scenario_h, double* out_time) {
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     sim::Scenario& s = *scenario->scenario;
     if (!s.step()) {
@@ -221,8 +231,9 @@ COMOCAP_API comocap_result comocap_sim_scenario_step(comocap_sim_scenario scenar
   });
 }
 
-COMOCAP_API comocap_result comocap_sim_scenario_reset(comocap_sim_scenario scenario) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_sim_scenario_reset(comocap_sim_scenario scenario_h) {
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     scenario->scenario->reset();
     return scenario->ok();
@@ -230,10 +241,11 @@ COMOCAP_API comocap_result comocap_sim_scenario_reset(comocap_sim_scenario scena
 }
 
 
-COMOCAP_API comocap_result comocap_sim_scenario_get_ranges(comocap_sim_scenario scenario,
+COMOCAP_API comocap_result comocap_sim_scenario_get_ranges(comocap_sim_scenario scenario_h,
                                                            uint32_t capacity, uint32_t* out_count,
                                                            comocap_range_measurement* out_ranges) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     const sim::Scenario& s = *scenario->scenario;
     if (s.cycle() < 0) return scenario->fail(COMOCAP_ERROR_CALL_ORDER, "no cycle yet: call comocap_sim_scenario_step first");
@@ -255,10 +267,11 @@ COMOCAP_API comocap_result comocap_sim_scenario_get_ranges(comocap_sim_scenario 
   });
 }
 
-COMOCAP_API comocap_result comocap_sim_scenario_get_fixes(comocap_sim_scenario scenario,
+COMOCAP_API comocap_result comocap_sim_scenario_get_fixes(comocap_sim_scenario scenario_h,
                                                           uint32_t capacity, uint32_t* out_count,
                                                           comocap_position_fix* out_fixes) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     const sim::Scenario& s = *scenario->scenario;
     if (s.cycle() < 0) return scenario->fail(COMOCAP_ERROR_CALL_ORDER, "no cycle yet: call comocap_sim_scenario_step first");
@@ -277,10 +290,11 @@ COMOCAP_API comocap_result comocap_sim_scenario_get_fixes(comocap_sim_scenario s
   });
 }
 
-COMOCAP_API comocap_result comocap_sim_scenario_get_truth(comocap_sim_scenario scenario,
+COMOCAP_API comocap_result comocap_sim_scenario_get_truth(comocap_sim_scenario scenario_h,
                                                           uint32_t capacity, uint32_t* out_count,
                                                           comocap_sim_truth* out_truth) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     const sim::Scenario& s = *scenario->scenario;
     const auto& ids = s.body_ids();
@@ -297,10 +311,11 @@ COMOCAP_API comocap_result comocap_sim_scenario_get_truth(comocap_sim_scenario s
   });
 }
 
-COMOCAP_API comocap_result comocap_sim_scenario_get_joints(comocap_sim_scenario scenario,
+COMOCAP_API comocap_result comocap_sim_scenario_get_joints(comocap_sim_scenario scenario_h,
                                                            uint32_t user_id, uint32_t capacity,
                                                            uint32_t* out_count, double* out_xyz) {
-  if (!live(scenario)) return COMOCAP_ERROR_HANDLE_INVALID;
+  ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(scenario, [&] {
     const sim::Scenario& s = *scenario->scenario;
     const int u = user_index(s, user_id);
@@ -319,9 +334,10 @@ COMOCAP_API comocap_result comocap_sim_scenario_get_joints(comocap_sim_scenario 
   });
 }
 
-COMOCAP_API const char* comocap_sim_scenario_joint_name(comocap_sim_scenario scenario,
+COMOCAP_API const char* comocap_sim_scenario_joint_name(comocap_sim_scenario scenario_h,
                                                         uint32_t user_id, uint32_t index) {
-  if (!live(scenario)) return nullptr;
+  const ScenarioObject* scenario = resolve<ScenarioObject>(scenario_h);
+  if (scenario == nullptr) return nullptr;
   const sim::Scenario& s = *scenario->scenario;
   const int u = user_index(s, user_id);
   if (u < 0) return nullptr;

@@ -6,7 +6,12 @@
 
 using comocap::Status;
 using comocap::api::guard;
-using comocap::api::live;
+using comocap::api::invalid_message;
+using comocap::api::publish;
+using comocap::api::resolve;
+using comocap::api::retire;
+using comocap::api::RigObject;
+using comocap::api::TrackerObject;
 namespace filter = comocap::filter;
 
 namespace {
@@ -117,19 +122,16 @@ COMOCAP_API comocap_result comocap_rig_create(comocap_rig* out_rig) {
   if (out_rig == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   *out_rig = nullptr;
   return guard(nullptr, [&] {
-    *out_rig = new comocap_rig_T();
-    return COMOCAP_SUCCESS;
+    *out_rig = publish(std::make_unique<RigObject>());
+    return *out_rig ? COMOCAP_SUCCESS : COMOCAP_ERROR_OUT_OF_MEMORY;
   });
 }
 
-COMOCAP_API void comocap_rig_destroy(comocap_rig rig) {
-  if (!live(rig)) return;
-  rig->tag = 0;
-  delete rig;
-}
+COMOCAP_API void comocap_rig_destroy(comocap_rig rig) { retire<RigObject>(rig); }
 
-COMOCAP_API comocap_result comocap_rig_add_user(comocap_rig rig, const comocap_user_info* info) {
-  if (!live(rig)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_rig_add_user(comocap_rig rig_h, const comocap_user_info* info) {
+  RigObject* rig = resolve<RigObject>(rig_h);
+  if (rig == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(rig, [&] {
     if (info == nullptr) return rig->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "info is NULL");
     if (info->type != COMOCAP_TYPE_RIG_USER_INFO) return bad_type(rig, "comocap_user_info");
@@ -141,9 +143,10 @@ COMOCAP_API comocap_result comocap_rig_add_user(comocap_rig rig, const comocap_u
   });
 }
 
-COMOCAP_API comocap_result comocap_rig_add_transceiver(comocap_rig rig,
+COMOCAP_API comocap_result comocap_rig_add_transceiver(comocap_rig rig_h,
                                                        const comocap_transceiver_info* info) {
-  if (!live(rig)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RigObject* rig = resolve<RigObject>(rig_h);
+  if (rig == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(rig, [&] {
     if (info == nullptr) return rig->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "info is NULL");
     if (info->type != COMOCAP_TYPE_RIG_TRANSCEIVER_INFO) return bad_type(rig, "comocap_transceiver_info");
@@ -158,8 +161,9 @@ COMOCAP_API comocap_result comocap_rig_add_transceiver(comocap_rig rig,
   });
 }
 
-COMOCAP_API comocap_result comocap_rig_load_json(comocap_rig rig, const char* path) {
-  if (!live(rig)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_rig_load_json(comocap_rig rig_h, const char* path) {
+  RigObject* rig = resolve<RigObject>(rig_h);
+  if (rig == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(rig, [&] {
     if (path == nullptr) return rig->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "path is NULL");
     if (!rig->rig.transceivers().empty() || !rig->rig.users().empty()) {
@@ -173,52 +177,54 @@ COMOCAP_API comocap_result comocap_rig_load_json(comocap_rig rig, const char* pa
   });
 }
 
-COMOCAP_API comocap_result comocap_rig_get_counts(comocap_rig rig, uint32_t* out_users,
+COMOCAP_API comocap_result comocap_rig_get_counts(comocap_rig rig_h, uint32_t* out_users,
                                                   uint32_t* out_body, uint32_t* out_env) {
-  if (!live(rig)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RigObject* rig = resolve<RigObject>(rig_h);
+  if (rig == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (out_users) *out_users = static_cast<uint32_t>(rig->rig.users().size());
   if (out_body) *out_body = static_cast<uint32_t>(rig->rig.body_count());
   if (out_env) *out_env = static_cast<uint32_t>(rig->rig.environment_count());
   return COMOCAP_SUCCESS;
 }
 
-COMOCAP_API const char* comocap_rig_last_error(comocap_rig rig) {
-  return live(rig) ? rig->last_error.c_str() : "invalid rig handle";
+COMOCAP_API const char* comocap_rig_last_error(comocap_rig rig_h) {
+  const RigObject* rig = resolve<RigObject>(rig_h);
+  return rig ? rig->last_error.c_str() : invalid_message<RigObject>(rig_h);
 }
 
 /* ---- trackers ------------------------------------------------------------------------------ */
 
-COMOCAP_API comocap_result comocap_tracker_create(comocap_rig rig, const comocap_tracker_config* config,
+COMOCAP_API comocap_result comocap_tracker_create(comocap_rig rig_h, const comocap_tracker_config* config,
                                                   comocap_tracker* out_tracker) {
   if (out_tracker == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
   *out_tracker = nullptr;
-  if (!live(rig)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RigObject* rig = resolve<RigObject>(rig_h);
+  if (rig == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(rig, [&] {
     const comocap_tracker_config defaults = COMOCAP_TRACKER_CONFIG_INIT;
     const comocap_tracker_config& c = config ? *config : defaults;
     if (c.type != COMOCAP_TYPE_TRACKER_CONFIG) return bad_type(rig, "comocap_tracker_config");
-    std::unique_ptr<comocap_tracker_T> handle(new comocap_tracker_T());
-    Status s = filter::Tracker::create(rig->rig, config_from(c), &handle->tracker);
+    auto object = std::make_unique<TrackerObject>();
+    Status s = filter::Tracker::create(rig->rig, config_from(c), &object->tracker);
     if (!s) return rig->fail(s);
-    *out_tracker = handle.release();
+    *out_tracker = publish(std::move(object));
+    if (*out_tracker == nullptr) return rig->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
     return rig->ok();
   });
 }
 
-COMOCAP_API void comocap_tracker_destroy(comocap_tracker tracker) {
-  if (!live(tracker)) return;
-  tracker->tag = 0;
-  delete tracker;
+COMOCAP_API void comocap_tracker_destroy(comocap_tracker tracker) { retire<TrackerObject>(tracker); }
+
+COMOCAP_API const char* comocap_tracker_last_error(comocap_tracker tracker_h) {
+  const TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  return tracker ? tracker->last_error.c_str() : invalid_message<TrackerObject>(tracker_h);
 }
 
-COMOCAP_API const char* comocap_tracker_last_error(comocap_tracker tracker) {
-  return live(tracker) ? tracker->last_error.c_str() : "invalid tracker handle";
-}
-
-COMOCAP_API comocap_result comocap_tracker_push_ranges(comocap_tracker tracker,
+COMOCAP_API comocap_result comocap_tracker_push_ranges(comocap_tracker tracker_h,
                                                        const comocap_range_measurement* ranges,
                                                        uint32_t count) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (count == 0) return tracker->ok();
     if (ranges == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "ranges is NULL");
@@ -246,9 +252,10 @@ COMOCAP_API comocap_result comocap_tracker_push_ranges(comocap_tracker tracker,
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_push_fix(comocap_tracker tracker,
+COMOCAP_API comocap_result comocap_tracker_push_fix(comocap_tracker tracker_h,
                                                     const comocap_position_fix* fix) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (fix == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "fix is NULL");
     if (fix->type != COMOCAP_TYPE_POSITION_FIX) return bad_type(tracker, "comocap_position_fix");
@@ -262,12 +269,13 @@ COMOCAP_API comocap_result comocap_tracker_push_fix(comocap_tracker tracker,
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_set_initial_state(comocap_tracker tracker, uint32_t id,
+COMOCAP_API comocap_result comocap_tracker_set_initial_state(comocap_tracker tracker_h, uint32_t id,
                                                              const double position[3],
                                                              const double velocity[3],
                                                              double position_sigma,
                                                              double velocity_sigma) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (position == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "position is NULL");
     const comocap::Vec3 v = velocity ? comocap::api::vec_from(velocity) : comocap::Vec3::Zero();
@@ -277,8 +285,9 @@ COMOCAP_API comocap_result comocap_tracker_set_initial_state(comocap_tracker tra
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_advance(comocap_tracker tracker, double t) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_tracker_advance(comocap_tracker tracker_h, double t) {
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     Status s = tracker->tracker->advance(t);
     return s ? tracker->ok() : tracker->fail(s);
@@ -286,7 +295,8 @@ COMOCAP_API comocap_result comocap_tracker_advance(comocap_tracker tracker, doub
 }
 
 COMOCAP_API double comocap_tracker_time(comocap_tracker tracker) {
-  return live(tracker) ? tracker->tracker->time() : std::numeric_limits<double>::quiet_NaN();
+  const filter::Tracker* t = comocap::api::tracker_of(tracker);
+  return t ? t->time() : std::numeric_limits<double>::quiet_NaN();
 }
 
 namespace {
@@ -300,9 +310,10 @@ void fill_state(const filter::TransceiverEstimate& e, comocap_transceiver_state*
 }
 }  // namespace
 
-COMOCAP_API comocap_result comocap_tracker_get_state(comocap_tracker tracker, uint32_t id,
+COMOCAP_API comocap_result comocap_tracker_get_state(comocap_tracker tracker_h, uint32_t id,
                                                      comocap_transceiver_state* out_state) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (out_state == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_state is NULL");
     if (out_state->type != COMOCAP_TYPE_TRANSCEIVER_STATE) return bad_type(tracker, "comocap_transceiver_state");
@@ -316,10 +327,11 @@ COMOCAP_API comocap_result comocap_tracker_get_state(comocap_tracker tracker, ui
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_get_states(comocap_tracker tracker, uint32_t capacity,
+COMOCAP_API comocap_result comocap_tracker_get_states(comocap_tracker tracker_h, uint32_t capacity,
                                                       uint32_t* out_count,
                                                       comocap_transceiver_state* out_states) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (out_count == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_count is NULL");
     const filter::Tracker& t = *tracker->tracker;
@@ -345,10 +357,11 @@ COMOCAP_API comocap_result comocap_tracker_get_states(comocap_tracker tracker, u
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_get_relative(comocap_tracker tracker, uint32_t a_id,
+COMOCAP_API comocap_result comocap_tracker_get_relative(comocap_tracker tracker_h, uint32_t a_id,
                                                         uint32_t b_id,
                                                         comocap_relative_position* out) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (out == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_relative is NULL");
     if (out->type != COMOCAP_TYPE_RELATIVE_POSITION) return bad_type(tracker, "comocap_relative_position");
@@ -368,9 +381,10 @@ COMOCAP_API comocap_result comocap_tracker_get_relative(comocap_tracker tracker,
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_get_diagnostics(comocap_tracker tracker,
+COMOCAP_API comocap_result comocap_tracker_get_diagnostics(comocap_tracker tracker_h,
                                                            comocap_step_diagnostics* out) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (out == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_diag is NULL");
     if (out->type != COMOCAP_TYPE_STEP_DIAGNOSTICS) return bad_type(tracker, "comocap_step_diagnostics");
@@ -388,9 +402,10 @@ COMOCAP_API comocap_result comocap_tracker_get_diagnostics(comocap_tracker track
   });
 }
 
-COMOCAP_API comocap_result comocap_tracker_get_user_status(comocap_tracker tracker, uint32_t user_id,
+COMOCAP_API comocap_result comocap_tracker_get_user_status(comocap_tracker tracker_h, uint32_t user_id,
                                                            comocap_user_status* out) {
-  if (!live(tracker)) return COMOCAP_ERROR_HANDLE_INVALID;
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(tracker, [&] {
     if (out == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_status is NULL");
     if (out->type != COMOCAP_TYPE_USER_STATUS) return bad_type(tracker, "comocap_user_status");

@@ -63,4 +63,11 @@ inline constexpr size_t kMaxTrajectoryRows = size_t(1) << 25;      // sample row
 inline constexpr uint64_t kMaxScenarioCycles = 1000000000;  // duration x rate (fits the C API's uint32 count)
 
 
+// ---- handles (the C API) -----------------------------------------------------------------------
+// Handles live at once in one copy of the library (libcomocap, libcomocap_render and the engine
+// plugin each have their own table): past it a create call gives COMOCAP_ERROR_OUT_OF_MEMORY.
+// The table (core/handles.hpp) is static storage of 24 bytes a slot, mapped as it is used.
+inline constexpr uint32_t kMaxLiveHandles = 65536;
+
+
 }  // namespace comocap::limits

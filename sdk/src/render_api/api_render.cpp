@@ -28,7 +28,10 @@
 
 using comocap::Status;
 using comocap::api::guard;
-using comocap::api::live;
+using comocap::api::invalid_message;
+using comocap::api::publish;
+using comocap::api::resolve;
+using comocap::api::retire;
 namespace render = comocap::render;
 
 namespace {
@@ -56,9 +59,13 @@ bool finite(const float* v, size_t n) {
   return true;
 }
 
-}  // namespace
-
-struct comocap_renderer_T : comocap::api::HandleBase {
+struct RendererObject : comocap::api::HandleBase {
+  static constexpr comocap::handles::Kind kKind = comocap::handles::Kind::kRenderer;
+  using Handle = comocap_renderer;
+  RendererObject() = default;
+  RendererObject(const RendererObject&) = delete;
+  RendererObject& operator=(const RendererObject&) = delete;
+  ~RendererObject();
   comocap_render_target target = COMOCAP_RENDER_OFFSCREEN;
   std::unique_ptr<render::GlContext> context;   // off-screen
   std::unique_ptr<render::WindowContext> window;  // or a window
@@ -73,9 +80,15 @@ struct comocap_renderer_T : comocap::api::HandleBase {
   render::GlContext& gl() { return window ? static_cast<render::GlContext&>(*window) : *context; }
 };
 
-namespace {
 // The window renderer that receives key presses (GLFW's window user pointer is the context's).
-comocap_renderer_T* g_key_sink = nullptr;
+RendererObject* g_key_sink = nullptr;
+
+RendererObject::~RendererObject() {
+  if (g_key_sink == this) g_key_sink = nullptr;
+  if (renderer && (window || context)) (void)gl().make_current();
+  renderer.reset();  // before its context
+}
+
 void on_key(GLFWwindow*, int key, int, int action, int) {
   if (g_key_sink != nullptr && (action == GLFW_PRESS || action == GLFW_REPEAT) && g_key_sink->keys.size() < 256)
     g_key_sink->keys.push_back(key);
@@ -104,7 +117,7 @@ COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create
     if (info->target != COMOCAP_RENDER_OFFSCREEN && info->target != COMOCAP_RENDER_WINDOW)
       return message = "comocap_renderer_create: unknown target " + std::to_string(info->target),
              COMOCAP_ERROR_INVALID_ARGUMENT;
-    auto h = std::make_unique<comocap_renderer_T>();
+    auto h = std::make_unique<RendererObject>();
     h->target = info->target;
     Status s;
     if (info->target == COMOCAP_RENDER_OFFSCREEN) {
@@ -127,33 +140,30 @@ COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create
     h->links.reserve(info->max_links);
     h->image.width = info->width, h->image.height = info->height;
     h->image.rgba.resize(static_cast<size_t>(info->width) * info->height * 4);
-    if (h->window) {
+    RendererObject* object = h.get();
+    *out = publish(std::move(h));  // a full table: the renderer and its context are freed
+    if (*out == nullptr) return message = comocap::api::kHandleTableFull, COMOCAP_ERROR_OUT_OF_MEMORY;
+    if (object->window) {
       glfwSetKeyCallback(glfwGetCurrentContext(), on_key);
-      g_key_sink = h.get();
+      g_key_sink = object;
     }
-    *out = h.release();
     return COMOCAP_SUCCESS;
   });
   if (r != COMOCAP_SUCCESS) copy_message(message.empty() ? comocap_result_to_string(r) : message, error_message, error_capacity);
   return r;
 }
 
-COMOCAP_API void comocap_renderer_destroy(comocap_renderer h) {
-  if (!live(h)) return;
-  if (g_key_sink == h) g_key_sink = nullptr;
-  h->tag = 0;
-  (void)h->gl().make_current();
-  h->renderer.reset();  // before its context
-  delete h;
+COMOCAP_API void comocap_renderer_destroy(comocap_renderer h) { retire<RendererObject>(h); }
+
+COMOCAP_API const char* comocap_renderer_last_error(comocap_renderer h_h) {
+  const RendererObject* h = resolve<RendererObject>(h_h);
+  return h ? h->last_error.c_str() : invalid_message<RendererObject>(h_h);
 }
 
-COMOCAP_API const char* comocap_renderer_last_error(comocap_renderer h) {
-  return live(h) ? h->last_error.c_str() : "invalid renderer handle";
-}
-
-COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer h, const comocap_render_avatar_info* info,
+COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer h_h, const comocap_render_avatar_info* info,
                                                        uint32_t* out_index) {
-  if (!live(h)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(h, [&]() -> comocap_result {
     if (info == nullptr || out_index == nullptr || info->path == nullptr)
       return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: info, info.path or out_index is NULL");
@@ -200,8 +210,9 @@ COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer h, const
   });
 }
 
-COMOCAP_API comocap_result comocap_renderer_draw(comocap_renderer h, const comocap_render_frame_info* f) {
-  if (!live(h)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_renderer_draw(comocap_renderer h_h, const comocap_render_frame_info* f) {
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(h, [&]() -> comocap_result {
     if (f == nullptr) return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_draw: frame is NULL");
     if (f->type != COMOCAP_TYPE_RENDER_FRAME_INFO)
@@ -284,9 +295,10 @@ COMOCAP_API comocap_result comocap_renderer_draw(comocap_renderer h, const comoc
   });
 }
 
-COMOCAP_API comocap_result comocap_renderer_read_pixels(comocap_renderer h, uint32_t capacity, uint32_t* out_size,
+COMOCAP_API comocap_result comocap_renderer_read_pixels(comocap_renderer h_h, uint32_t capacity, uint32_t* out_size,
                                                         uint8_t* out_pixels) {
-  if (!live(h)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(h, [&]() -> comocap_result {
     if (out_size == nullptr) return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_read_pixels: out_size is NULL");
     const size_t bytes = static_cast<size_t>(h->renderer->width()) * h->renderer->height() * 4;
@@ -323,8 +335,9 @@ COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t wi
   return r;
 }
 
-COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer h) {
-  if (!live(h)) return COMOCAP_ERROR_HANDLE_INVALID;
+COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer h_h) {
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(h, [&]() -> comocap_result {
     if (!h->window) return h->fail(COMOCAP_ERROR_CALL_ORDER, "comocap_renderer_present: an off-screen renderer has no window");
     Status s = h->window->make_current();
@@ -338,14 +351,16 @@ COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer h) {
   });
 }
 
-COMOCAP_API int32_t comocap_renderer_should_close(comocap_renderer h) {
-  if (!live(h) || !h->window) return 0;
+COMOCAP_API int32_t comocap_renderer_should_close(comocap_renderer h_h) {
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr || !h->window) return 0;
   return h->window->should_close() ? 1 : 0;
 }
 
-COMOCAP_API comocap_result comocap_renderer_poll_keys(comocap_renderer h, uint32_t capacity, uint32_t* out_count,
+COMOCAP_API comocap_result comocap_renderer_poll_keys(comocap_renderer h_h, uint32_t capacity, uint32_t* out_count,
                                                       int32_t* out_keys) {
-  if (!live(h)) return COMOCAP_ERROR_HANDLE_INVALID;
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(h, [&]() -> comocap_result {
     if (out_count == nullptr || (capacity > 0 && out_keys == nullptr))
       return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_poll_keys: out_count or out_keys is NULL");
