@@ -213,4 +213,8 @@ if(TARGET comocap_render)
   if(TARGET test_api_render)
     target_link_libraries(test_api_render PRIVATE comocap_render_shared)
   endif()
+  if(TARGET test_api_handle)  # the renderer's handles are checked with the others'
+    target_link_libraries(test_api_handle PRIVATE comocap_render_shared)
+    target_compile_definitions(test_api_handle PRIVATE COMOCAP_TEST_RENDER=1)
+  endif()
 endif()

@@ -42,6 +42,7 @@ target_link_libraries(test_plugin_api PRIVATE GTest::gtest_main comocap_warnings
 target_include_directories(test_plugin_api PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
                            ${CMAKE_SOURCE_DIR}/sdk/include)
 target_compile_definitions(test_plugin_api PRIVATE COMOCAP_PLUGIN_PATH="$<TARGET_FILE:comocap_plugin>"
+                           COMOCAP_PLUGIN_HEADER="${CMAKE_CURRENT_SOURCE_DIR}/include/comocap/comocap_plugin.h"
                            COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data")
 add_dependencies(test_plugin_api comocap_plugin)
 gtest_discover_tests(test_plugin_api DISCOVERY_TIMEOUT 60 PROPERTIES LABELS plugin)

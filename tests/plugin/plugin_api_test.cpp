@@ -8,7 +8,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "comocap/comocap_plugin.h"
@@ -560,6 +565,87 @@ TEST_F(Plugin, InboxPushRefusesBadArgumentsAndQueuesNothing) {
   EXPECT_STREQ(api_->inbox_last_error(nullptr), "invalid comocap_plugin_inbox handle (NULL)");
   api_->inbox_destroy(inbox);
   api_->tracker_destroy(tracker);
+}
+
+// Every inbox member, given a destroyed inbox, forged values, a tracker handle, or NULL: refused
+// without the value being dereferenced (make sanitize runs this under AddressSanitizer). The
+// table's members that take an inbox are read from the header, so a new one must be added here.
+TEST_F(Plugin, InboxMembersRefuseDestroyedForgedAndWrongTypeHandles) {
+  comocap_tracker tracker = make_tracker();
+  comocap_plugin_inbox dead = make_inbox(tracker, 16);
+  api_->inbox_destroy(dead);
+  comocap_plugin_inbox live = make_inbox(tracker, 16);
+  const auto batch = frame(0.01);
+  ASSERT_EQ(api_->inbox_push_ranges(live, batch.data(), 4), COMOCAP_SUCCESS);
+  unsigned char stack_object[256];
+  std::memset(stack_object, 0xC5, sizeof stack_object);
+  const std::vector<std::pair<std::string, uintptr_t>> bad = {
+      {"destroyed", reinterpret_cast<uintptr_t>(dead)},
+      {"a stack object", reinterpret_cast<uintptr_t>(stack_object)},
+      {"random bits", uintptr_t(0x5a5a1234u)},
+      {"all bits", ~uintptr_t(0)},
+      {"a tracker", reinterpret_cast<uintptr_t>(tracker)},
+      {"NULL", 0}};
+  std::set<std::string> covered;
+  for (const auto& [what, value] : bad) {
+    SCOPED_TRACE(what);
+    const auto h = reinterpret_cast<comocap_plugin_inbox>(value);
+    EXPECT_EQ(api_->inbox_push_ranges(h, batch.data(), 1), COMOCAP_ERROR_HANDLE_INVALID);
+    covered.insert("inbox_push_ranges");
+    uint32_t delivered = 9, refused = 9;
+    EXPECT_EQ(api_->inbox_drain(h, &delivered, &refused), COMOCAP_ERROR_HANDLE_INVALID);
+    EXPECT_EQ(delivered, 0u);
+    covered.insert("inbox_drain");
+    comocap_plugin_inbox_stats st = COMOCAP_PLUGIN_INBOX_STATS_INIT;
+    EXPECT_EQ(api_->inbox_get_stats(h, &st), COMOCAP_ERROR_HANDLE_INVALID);
+    covered.insert("inbox_get_stats");
+    ASSERT_NE(api_->inbox_last_error(h), nullptr);
+    EXPECT_NE(std::string(api_->inbox_last_error(h)).find("invalid comocap_plugin_inbox handle"), std::string::npos);
+    covered.insert("inbox_last_error");
+    api_->inbox_destroy(h);  // harmless
+    covered.insert("inbox_destroy");
+    // An inbox handle where a tracker is expected is refused too.
+    comocap_plugin_inbox made = reinterpret_cast<comocap_plugin_inbox>(this);
+    if (value != reinterpret_cast<uintptr_t>(tracker)) {
+      EXPECT_EQ(api_->inbox_create(reinterpret_cast<comocap_tracker>(value), nullptr, &made), COMOCAP_ERROR_HANDLE_INVALID);
+      EXPECT_EQ(made, nullptr);
+    }
+    covered.insert("inbox_create");
+  }
+  EXPECT_EQ(api_->tracker_advance(reinterpret_cast<comocap_tracker>(live), 1.0), COMOCAP_ERROR_HANDLE_INVALID);
+  EXPECT_STREQ(api_->inbox_last_error(dead), "invalid comocap_plugin_inbox handle (destroyed)");
+  // Nothing live was touched: the live inbox still holds its four ranges, the tracker works.
+  EXPECT_EQ(stats(live).queued, 4u);
+  uint32_t delivered = 0;
+  EXPECT_EQ(api_->inbox_drain(live, &delivered, nullptr), COMOCAP_SUCCESS);
+  EXPECT_EQ(delivered, 4u);
+  // A live inbox whose tracker was destroyed: the tracker calls refuse it, the drain counts them.
+  ASSERT_EQ(api_->inbox_push_ranges(live, batch.data(), 2), COMOCAP_SUCCESS);
+  api_->tracker_destroy(tracker);
+  uint32_t refused = 0;
+  EXPECT_EQ(api_->inbox_drain(live, &delivered, &refused), COMOCAP_SUCCESS);
+  EXPECT_EQ(refused, 2u);
+  EXPECT_EQ(stats(live).last_refusal, COMOCAP_ERROR_HANDLE_INVALID);
+  EXPECT_NE(std::string(api_->inbox_last_error(live)).find("destroyed"), std::string::npos) << api_->inbox_last_error(live);
+  EXPECT_EQ(api_->tracker_advance(tracker, 1.0), COMOCAP_ERROR_HANDLE_INVALID);
+  api_->inbox_destroy(live);
+  // Every table member that takes an inbox was called above.
+  std::ifstream in(COMOCAP_PLUGIN_HEADER);
+  ASSERT_TRUE(in) << COMOCAP_PLUGIN_HEADER;
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string header = text.str();
+  const std::regex member(R"(\(\*(inbox_\w+)\)\(([^)]*)\))");
+  size_t members = 0;
+  for (std::sregex_iterator it(header.begin(), header.end(), member), end; it != end; ++it) {
+    const std::string params = (*it)[2].str();
+    if (params.find("comocap_plugin_inbox inbox") == std::string::npos &&
+        params.find("comocap_tracker tracker") == std::string::npos)
+      continue;
+    ++members;
+    EXPECT_EQ(covered.count((*it)[1].str()), 1u) << (*it)[1].str() << " takes a handle and is not covered";
+  }
+  EXPECT_EQ(members, 6u);
 }
 
 TEST_F(Plugin, InboxDrainLosesOnlyTheRangesTheTrackerRefuses) {

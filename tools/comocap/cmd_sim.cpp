@@ -79,7 +79,7 @@ int run_sim(const SimArgs& a) {
   std::unique_ptr<comocap_sim_scenario_T, void (*)(comocap_sim_scenario)> guard_sc(sc, comocap_sim_scenario_destroy);
   comocap_rig rig_handle = nullptr;
   if (COMOCAP_FAILED(comocap_sim_scenario_create_rig(sc, &rig_handle))) return bad(comocap_sim_scenario_last_error(sc));
-  const comocap::Rig rig = rig_handle->rig;
+  const comocap::Rig rig = comocap::api::resolve<comocap::api::RigObject>(rig_handle)->rig;  // live: just made
   comocap_rig_destroy(rig_handle);
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   comocap_sim_scenario_get_info(sc, &info);
