@@ -12,7 +12,17 @@
  *    last-error message with the details (comocap_tracker_last_error() and friends).
  *  - Failed calls change nothing: a rejected measurement, a bad argument or a too-small array
  *    leaves the object's estimates exactly as they were.
- *  - Handles are opaque. Every create has a destroy; destroying NULL is a no-op.
+ *  - Handles are opaque values, not addresses: never dereference or compare them with pointers
+ *    other than NULL. Every create has a destroy; destroying NULL is a no-op. Every call checks
+ *    its handles without reading through them: a NULL, destroyed, forged or other-type handle
+ *    gives COMOCAP_ERROR_HANDLE_INVALID (the *_last_error call of that handle type says which),
+ *    a destroyed one stays invalid for good (its value is never handed out again while it could
+ *    be confused with a live one), and destroying it again is a harmless no-op. The check is
+ *    O(1), lock-free and allocates nothing. At most 65,536 handles are live at once (per library:
+ *    libcomocap, libcomocap_render and the engine plugin count separately); a create past that
+ *    gives COMOCAP_ERROR_OUT_OF_MEMORY. The handle table is thread-safe: handles may be created,
+ *    checked and destroyed on several threads at once (each call's own thread rules still hold),
+ *    but a handle must not be destroyed while another call on it runs.
  *  - Structs passed in or out begin with a structure type tag and a next pointer (for extensions;
  *    set next to NULL). A wrong tag gives COMOCAP_ERROR_STRUCTURE_TYPE. Use the *_INIT macros.
  *  - Arrays out use the two-call idiom: pass capacity 0 to learn the count, then call again with
@@ -84,7 +94,7 @@ typedef enum comocap_result {
 
   /* generic */
   COMOCAP_ERROR_INVALID_ARGUMENT = -1,   /**< a NULL pointer or an argument out of its domain */
-  COMOCAP_ERROR_HANDLE_INVALID = -2,     /**< a NULL or destroyed handle */
+  COMOCAP_ERROR_HANDLE_INVALID = -2,     /**< a NULL, destroyed, forged or other-type handle */
   COMOCAP_ERROR_STRUCTURE_TYPE = -3,     /**< a struct's type tag is not the one expected */
   COMOCAP_ERROR_SIZE_INSUFFICIENT = -4,  /**< an output array is too small */
   COMOCAP_ERROR_OUT_OF_MEMORY = -5,
@@ -200,7 +210,8 @@ typedef struct comocap_transceiver_info {
 
 /** Creates an empty rig. *out_rig receives the handle. Any thread. */
 COMOCAP_API comocap_result comocap_rig_create(comocap_rig* out_rig);
-/** Destroys a rig; NULL is a no-op. Trackers made from it are unaffected. */
+/** Destroys a rig; NULL (or any handle that is not a live rig) is a no-op. Trackers made from it
+ *  are unaffected. */
 COMOCAP_API void comocap_rig_destroy(comocap_rig rig);
 /** Adds a user. COMOCAP_ERROR_DUPLICATE_ID when the id exists. */
 COMOCAP_API comocap_result comocap_rig_add_user(comocap_rig rig, const comocap_user_info* info);
@@ -294,7 +305,7 @@ COMOCAP_API comocap_result comocap_method_from_name(const char* name, comocap_me
 COMOCAP_API comocap_result comocap_tracker_create(comocap_rig rig,
                                                   const comocap_tracker_config* config,
                                                   comocap_tracker* out_tracker);
-/** Destroys a tracker; NULL is a no-op. */
+/** Destroys a tracker; NULL (or any handle that is not a live tracker) is a no-op. */
 COMOCAP_API void comocap_tracker_destroy(comocap_tracker tracker);
 /** The details of the last failed call on this tracker, or "" after a success. Owned by the
  *  tracker, valid until the next call on it. */

@@ -66,7 +66,8 @@ typedef struct comocap_avatar_load_info {
 
 /** Creates an empty avatar. Any thread. */
 COMOCAP_API comocap_result comocap_avatar_create(comocap_avatar* out_avatar);
-/** Destroys an avatar (unbinding it from its retarget first); NULL is a no-op. */
+/** Destroys an avatar (unbinding it from its retarget first); NULL or any invalid handle is a
+ *  no-op. */
 COMOCAP_API void comocap_avatar_destroy(comocap_avatar avatar);
 /** The last error's message, owned by the avatar, valid until its next call. */
 COMOCAP_API const char* comocap_avatar_last_error(comocap_avatar avatar);
@@ -150,7 +151,8 @@ typedef struct comocap_retarget_config {
  *  config NULL: the defaults. Errors on the tracker's last error: CONFIG_INVALID, STRUCTURE_TYPE. */
 COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker, const comocap_retarget_config* config,
                                                    comocap_retarget* out_retarget);
-/** Destroys it, unbinding its avatars (they keep their last pose); NULL is a no-op. */
+/** Destroys it, unbinding its avatars (they keep their last pose); NULL or any invalid handle is
+ *  a no-op. */
 COMOCAP_API void comocap_retarget_destroy(comocap_retarget retarget);
 /** The details of the last failed call on this retargeter, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_retarget_last_error(comocap_retarget retarget);
@@ -168,14 +170,16 @@ typedef struct comocap_retarget_site {
 
 /** Where a body transceiver sits, for transceivers without a standard name or worn elsewhere.
  *  Before the user is bound. Errors: UNKNOWN_ID, NOT_BODY_TRANSCEIVER, INVALID_ARGUMENT,
- *  NOT_FINITE, CALL_ORDER (user already bound). */
+ *  NOT_FINITE, CALL_ORDER (user already bound), HANDLE_INVALID (also: the tracker was destroyed). */
 COMOCAP_API comocap_result comocap_retarget_set_site(comocap_retarget retarget, uint32_t transceiver_id,
                                                      const comocap_retarget_site* site);
 
 /** Binds a loaded avatar to a tracked user (several avatars may follow one user; an avatar follows
  *  one user). The avatar must outlive the binding or be destroyed (which unbinds it). Errors:
  *  UNKNOWN_ID (no such user), CALL_ORDER (avatar not loaded or already bound), BONE_UNMAPPED (an
- *  avatar without the bones posing needs), INVALID_ARGUMENT (the user wears no known site). */
+ *  avatar without the bones posing needs), INVALID_ARGUMENT (the user wears no known site),
+ *  HANDLE_INVALID (the retarget, or the avatar, or the tracker was destroyed; the message, on the
+ *  retarget, says which). */
 COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget retarget, comocap_avatar avatar, uint32_t user_id);
 
 /** One frame: reads every bound user's estimates from the tracker (call after

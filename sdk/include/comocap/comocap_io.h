@@ -121,8 +121,9 @@ COMOCAP_API comocap_result comocap_source_create(const char* url, const comocap_
 /** The message of the last failed comocap_source_create / comocap_recorder_create on the calling
  *  thread ("" if none). Thread-local storage, valid until the next create on that thread. */
 COMOCAP_API const char* comocap_io_last_create_error(void);
-/** Stops the network thread (within about 20 ms) and frees the source; NULL is a no-op. Records
- *  still queued or held are discarded (call comocap_source_finish first to apply them). */
+/** Stops the network thread (within about 20 ms) and frees the source; NULL or any invalid handle
+ *  is a no-op. Records still queued or held are discarded (call comocap_source_finish first to
+ *  apply them). */
 COMOCAP_API void comocap_source_destroy(comocap_source source);
 /** The details of the last failed call on this source, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_source_last_error(comocap_source source);
@@ -183,8 +184,8 @@ typedef struct comocap_recorder_config {
 COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig rig,
                                                    const comocap_recorder_config* config,
                                                    comocap_recorder* out_recorder);
-/** Writes what is pending, closes the file and frees the recorder; NULL is a no-op. Detach it
- *  from any source first. */
+/** Writes what is pending, closes the file and frees the recorder; NULL or any invalid handle is
+ *  a no-op. Detach it from any source first. */
 COMOCAP_API void comocap_recorder_destroy(comocap_recorder recorder);
 /** The details of the last failed call on this recorder, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_recorder_last_error(comocap_recorder recorder);

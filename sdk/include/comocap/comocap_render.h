@@ -54,7 +54,7 @@ typedef struct comocap_renderer_create_info {
 COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create_info* info,
                                                    comocap_renderer* out_renderer,
                                                    char* error_message, size_t error_capacity);
-/** Destroys it and its context; NULL is a no-op. */
+/** Destroys it and its context; NULL or any invalid handle is a no-op. */
 COMOCAP_API void comocap_renderer_destroy(comocap_renderer renderer);
 /** The last error's message, owned by the renderer, valid until its next call. */
 COMOCAP_API const char* comocap_renderer_last_error(comocap_renderer renderer);

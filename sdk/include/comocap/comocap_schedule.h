@@ -62,7 +62,8 @@ typedef struct comocap_schedule_request {
  *  to comocap_tracker_last_error(). */
 COMOCAP_API comocap_result comocap_scheduler_create(comocap_tracker tracker, comocap_scheduler* out_scheduler);
 
-/** Destroys a scheduler; NULL is a no-op. The tracker is not affected. */
+/** Destroys a scheduler; NULL (or any handle that is not a live scheduler) is a no-op. The
+ *  tracker is not affected. */
 COMOCAP_API void comocap_scheduler_destroy(comocap_scheduler scheduler);
 
 /** The details of the scheduler's last failed call ("" after a success). Owned by the scheduler,
@@ -79,8 +80,8 @@ COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler
  *  no memory. On an error nothing but *out_count (SIZE_INSUFFICIENT) is written.
  *
  *  Threads: not concurrently with calls on this scheduler or on its tracker (the tracker must
- *  not change while the plan is made). Errors: HANDLE_INVALID (a NULL or destroyed scheduler; a
- *  destroyed tracker is caught on a best-effort basis only, so destroy the scheduler first),
+ *  not change while the plan is made). Errors: HANDLE_INVALID (a NULL, destroyed or forged
+ *  scheduler, or a scheduler whose tracker was destroyed: destroy the scheduler first),
  *  INVALID_ARGUMENT (out_count NULL, out_ids NULL with capacity > 0, slots 0 or too
  *  many, candidate_ids NULL with a count, unknown gain_model), STRUCTURE_TYPE, UNKNOWN_ID (a
  *  candidate the rig does not have), DUPLICATE_ID (a candidate twice), NOT_FINITE /

@@ -106,7 +106,7 @@ COMOCAP_API comocap_result comocap_sim_scenario_create_csv(const char* csv_path,
                                                            const comocap_sim_options* options,
                                                            comocap_sim_scenario* out_scenario,
                                                            char* error_message, size_t error_capacity);
-/** Destroys a scenario; NULL is a no-op. */
+/** Destroys a scenario; NULL or any invalid handle is a no-op. */
 COMOCAP_API void comocap_sim_scenario_destroy(comocap_sim_scenario scenario);
 /** The details of the last failed call on this scenario, or "". Valid until the next call on it. */
 COMOCAP_API const char* comocap_sim_scenario_last_error(comocap_sim_scenario scenario);

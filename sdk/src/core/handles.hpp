@@ -16,9 +16,10 @@
 //  - at most limits::kMaxLiveHandles handles live at once per copy of the library (libcomocap,
 //    libcomocap_render and the engine plugin each carry one); add() returns 0 past it and the
 //    create call gives COMOCAP_ERROR_OUT_OF_MEMORY;
-//  - a freed slot is reused only once kReuseDelay other slots are free (oldest first), and its
-//    generation has 32 bits (12 on 32-bit targets): a stale handle could only be mistaken for a
-//    live one after 2^32 reuses of its slot, that is after more than 4 x 10^12 creates;
+//  - a freed slot is reused, oldest first, only once kReuseDelay slots are free (or at once when
+//    every slot has been used), and its generation has 32 bits (12 on 32-bit targets): a stale
+//    handle could only be mistaken for a live one after 2^32 reuses of its slot (with the delay,
+//    more than 4 x 10^12 creates);
 //  - lookup(): O(1), lock-free (three atomic loads), no allocation, safe from any thread and
 //    concurrently with add() and remove() of other handles;
 //  - add() / remove(): O(1) under one mutex, no allocation (the table is static storage, zero
