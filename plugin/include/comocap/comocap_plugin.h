@@ -127,14 +127,18 @@ typedef struct comocap_plugin_inbox_stats {
 
 /** @struct comocap_plugin_api
  * @par The inbox functions
- * The inbox functions are reached through the table (members inbox_*); their contracts:
+ * The inbox functions are reached through the table (members inbox_*). An inbox handle is checked
+ * like every handle of comocap.h, without reading through it: a NULL, destroyed, forged or
+ * other-type inbox gives HANDLE_INVALID (destroy: a no-op), and inbox_last_error says why. Their
+ * contracts:
  *
  * inbox_create(tracker, config, out_inbox): on the tracker's owning thread. config NULL = defaults.
  *   All memory is allocated here (two buffers of capacity ranges). The inbox refers to the tracker:
  *   destroy the inbox first. Errors: INVALID_ARGUMENT, HANDLE_INVALID, STRUCTURE_TYPE,
  *   CONFIG_INVALID (capacity out of range), OUT_OF_MEMORY.
  *
- * inbox_destroy(inbox): on the owning thread, after every producer has stopped. NULL is a no-op.
+ * inbox_destroy(inbox): on the owning thread, after every producer has stopped. NULL (or any
+ *   invalid handle) is a no-op.
  *
  * inbox_push_ranges(inbox, ranges, count): ANY thread, concurrently with other pushes, drain and
  *   get_stats. Copies the batch (next pointers are not followed and are stored as NULL); never
