@@ -153,6 +153,9 @@ endif()
 # ---- the command line tool -------------------------------------------------------------------
 file(GLOB COMOCAP_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/comocap/*.cpp)
 add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
+# The benchmarks record what they were built with beside their timings (run_info.cpp).
+set_source_files_properties(${CMAKE_SOURCE_DIR}/tools/comocap/run_info.cpp PROPERTIES COMPILE_DEFINITIONS
+  "COMOCAP_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";COMOCAP_ARCH=\"${COMOCAP_ARCH}\"")
 set_target_properties(comocap_tool PROPERTIES OUTPUT_NAME comocap)
 target_link_libraries(comocap_tool PRIVATE comocap_api_static CLI11::CLI11 PkgConfig::STB comocap_warnings)
 if(TARGET comocap_render)

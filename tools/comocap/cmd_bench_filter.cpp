@@ -15,6 +15,7 @@
 #include "bench_scene.hpp"
 #include "command.hpp"
 #include "dense_baseline.hpp"
+#include "run_info.hpp"
 #include "filter/tracker.hpp"
 
 namespace comocap::bench {
@@ -267,7 +268,11 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
       {"room8", 8, 8, true, 1.0 * scale, all, quick ? 3 : 30},
       {"arena16", 16, 8, true, 0.5 * scale, {{Method::MsComocap, Structure::Decoupled}}, quick ? 6 : 60},
   };
+  const auto run_start = Clock::now();
   nlohmann::json out;
+  out["run"] = run_info();
+  out["run"]["command"] = std::string("bench filter") + (quick ? " --quick" : "") + (only.empty() ? "" : " --only " + only) +
+                          (skip_dense ? " --skip-dense" : "");
   out["cores"] = cores;
   out["threads_used"] = 1;
   out["sigma_mm"] = kSigma * 1000;
@@ -461,6 +466,8 @@ int run(const std::string& json_path, bool quick, const std::string& only, bool 
     }
   }
   out["scaling_exponent"] = scaling;
+  out["run"]["loadavg_end"] = load_average();
+  out["run"]["wall_seconds"] = std::chrono::duration<double>(Clock::now() - run_start).count();
   if (!json_path.empty()) {
     std::ofstream f(json_path);
     if (!f) {

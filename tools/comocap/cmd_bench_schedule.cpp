@@ -12,6 +12,7 @@
 #include "command.hpp"
 #include "filter/schedule.hpp"
 #include "filter/tracker.hpp"
+#include "run_info.hpp"
 
 namespace comocap::bench {
 namespace {
@@ -143,7 +144,10 @@ int run(const std::string& json_path, bool quick) {
               kCycle, kSigma * 1000, seeds.size(), duration, kWarmUp);
   std::printf("%8s %14s %9s %13s %10s %12s %8s %10s %12s %13s\n", "slots/s", "policy", "rms_mm", "worst_rms_mm",
               "rms_vs_rr", "worst_vs_rr", "anchors", "cycle_us", "decision_us", "per_slot_us");
+  const auto run_start = Clock::now();
   nlohmann::json out;
+  out["run"] = run_info();
+  out["run"]["command"] = quick ? "bench schedule --quick" : "bench schedule";
   out["users"] = 8;
   out["transceivers"] = 112;
   out["method"] = "ms-comocap";
@@ -194,6 +198,8 @@ int run(const std::string& json_path, bool quick) {
                                 {"decision_us_per_slot_median", policy == Policy::RoundRobin ? nlohmann::json(nullptr) : nlohmann::json(m_dec_slot)}});
     }
   }
+  out["run"]["loadavg_end"] = load_average();
+  out["run"]["wall_seconds"] = std::chrono::duration<double>(Clock::now() - run_start).count();
   if (!json_path.empty()) {
     json_file << out.dump(2) << "\n";
     json_file.close();
