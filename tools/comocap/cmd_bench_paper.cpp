@@ -279,6 +279,8 @@ int run_paper(const PaperArgs& a) {
     jm["near_frames"] = r.near_frames;
     jm["measurements_per_cycle"] = r.measurements_per_cycle;
     jm["nees_mean"] = num(r.nees_mean);
+    // RMS over the transceivers at the first frame: how far off the tracker starts.
+    jm["first_frame_rms_mm"] = r.series.err_mm.empty() ? nlohmann::json(nullptr) : num(r.series.err_mm.front());
     jm["flagged_fraction"] = r.flagged_fraction;
     jm["unscored"] = r.unscored;
     jm["tracker_seconds"] = r.seconds;
