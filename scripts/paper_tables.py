@@ -182,7 +182,7 @@ def variant_note(name, j):
             note += "; ms-comocap %s / %s / %.2f" % (mm(ms["rms_mm"]), mm(ms["rel_wrist_rms_mm_near"]), ms["nees_mean"])
         return note
     if name == "variant-nlos-dropout":
-        bad = [(k, m[k]) for k in ("joint", "ms-comocap") if m[k]["rms_mm"] > 10 * c["rms_mm"]]
+        bad = [(k, m[k]) for k in METHODS if m[k]["rms_mm"] > 10 * c["rms_mm"]]
         first = [m[k]["first_frame_rms_mm"] for k in METHODS if m[k].get("first_frame_rms_mm") is not None]
         alone = j["variant-nlos"]["methods"]
         drop = j["variant-dropout"]["methods"]
@@ -190,13 +190,13 @@ def variant_note(name, j):
         if bad:
             parts.append(" and ".join("%s %.0f mm" % (k, v["rms_mm"]) for k, v in bad) +
                          " absolute (relative wrist still " + span([v["rel_wrist_rms_mm_near"] for _, v in bad]) +
-                         " mm)")
+                         " mm): lost track, where comocap recovers")
         if first:
-            parts.append("It starts at the tracker's multilateration: with an NLOS range among the first ones the "
+            parts.append("it starts at the tracker's multilateration: with an NLOS range among the first ones the "
                          "start is %s mm off (`first_frame_rms_mm`, RMS over transceivers at frame 1, all methods)"
                          % span(first, "%.0f"))
         parts.append("with `--nlos 0.02` alone (row below) joint ends at %s mm, with `--dropout 0.05` alone every "
-                     "method's `rms_mm` is %s mm" % (mm(alone["joint"]["rms_mm"]),
+                     "method's `rms_mm` is %s mm" % ("%.0f" % alone["joint"]["rms_mm"],
                                                      span([drop[k]["rms_mm"] for k in METHODS], "%.2f")))
         return "; ".join(parts)
     if name == "variant-body-occlusion":
