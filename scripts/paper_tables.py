@@ -53,7 +53,8 @@ def slug(options):
 
 
 def uwb_name(options):
-    return "uwb-" + slug(options) if options else "uwb"
+    """The JSON of `bench uwb OPTIONS`; the default model named is the plain command's run."""
+    return "uwb-" + slug(options) if options and options != "--bias-model device" else "uwb"
 
 
 def commands():
@@ -61,7 +62,8 @@ def commands():
     runs += [(name, slow, "bench paper " + opts) for name, opts, slow in VARIANTS]
     runs.append(("uwb", False, "bench uwb"))
     for opts, _ in UWB_OPTIONS:
-        runs.append((uwb_name(opts), False, "bench uwb " + opts))
+        if uwb_name(opts) != "uwb":
+            runs.append((uwb_name(opts), False, "bench uwb " + opts))
         runs.append((uwb_name(opts + " " + UWB_LATE), False, "bench uwb " + opts + " " + UWB_LATE))
     for opts in UWB_MORE:
         runs.append((uwb_name(opts), False, "bench uwb " + opts))

@@ -20,7 +20,7 @@ METHOD_ORDER = ["comocap", "ms-comocap", "env-only", "joint"]
 def table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines).replace("|  |", "| |") + "\n"
 
 
 def us(v):

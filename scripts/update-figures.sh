@@ -47,8 +47,14 @@ done < "$out/commands"
 if [ -n "$check" ]; then
   echo "$bin bench filter --only paper --json $out/bench-filter-paper.json > $out/bench-filter-paper.txt" >> "$out/jobs"
 fi
-# Two at a time: every one of these is single-threaded and deterministic (no timing is read).
+# bench stress (docs/stress.md) alongside, and the runs above two at a time: every one of these is
+# single-threaded and deterministic (no timing is read).
+"$root/scripts/update-stress-doc.sh" $check "$build" > "$out/stress.log" 2>&1 &
+stress=$!
 xargs -P 2 -I CMD sh -c CMD < "$out/jobs" || { echo "update-figures: a command failed (see $out/*.txt)" >&2; exit 1; }
+stress_rc=0
+wait $stress || stress_rc=$?
+cat "$out/stress.log"
 
 fail=0
 compare() {  # compare GENERATED DOC NAME
@@ -89,5 +95,4 @@ for doc in paper-experiments performance; do
     echo "docs/$doc.md: tables written from the JSON in $out and docs/data"
   fi
 done
-[ "$fail" = 0 ] || exit 1
-"$root/scripts/update-stress-doc.sh" $check "$build"
+[ "$fail" = 0 ] && [ "$stress_rc" = 0 ] || exit 1
