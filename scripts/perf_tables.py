@@ -240,8 +240,8 @@ def schedule(j):
         rr = r["policy"] == "round-robin"
         rows.append(["%.0f" % r["slots_per_s"], POLICY.get(r["policy"], r["policy"]), "%.3f" % r["rms_mm_median"],
                      "%.3f" % r["worst_transceiver_rms_mm_median"], "1" if rr else "%.3f" % r["rms_ratio_to_round_robin"],
-                     "%.1f" % r["tracker_cycle_us_median"],
-                     "-" if rr else "%.1f" % r["decision_us_median"], "-" if rr else "%.1f" % r["decision_us_per_slot_median"]])
+                     us(r["tracker_cycle_us_median"]),
+                     "-" if rr else us(r["decision_us_median"]), "-" if rr else us(r["decision_us_per_slot_median"])])
     return table(["slots/s", "policy", "rms_mm", "worst transceiver rms_mm", "vs round-robin",
                   "tracker cycle_us", "planning us per cycle", "planning us per slot"], rows)
 
