@@ -1,5 +1,18 @@
 cmake_minimum_required(VERSION 3.20)
-project(comocap VERSION 0.1.0 LANGUAGES C CXX
+# The one source of the library version is the public header (COMOCAP_HEADER_VERSION in
+# sdk/include/comocap/comocap.h), read here, rather than project(VERSION) configured into a
+# generated header: comocap.h is compiled straight from sdk/include with no configure step (the
+# guide's examples in scripts/build-docs.sh, the plugin and its host, engines that copy the
+# headers), so a generated comocap_version.h would be missing there. Everything else derives from
+# it (SOVERSION, comocapConfigVersion.cmake, the .pc files, comocap_get_version_string()), and the
+# version_consistency test (tests/version/check_versions.cmake) fails while a doc or the C#
+# binding states another.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/sdk/include/comocap/comocap.h COMOCAP_VERSION_LINE
+     REGEX "^#define COMOCAP_HEADER_VERSION COMOCAP_MAKE_VERSION\\(")
+if(NOT COMOCAP_VERSION_LINE MATCHES "MAKE_VERSION\\(([0-9]+), *([0-9]+), *([0-9]+)\\)")
+  message(FATAL_ERROR "sdk/include/comocap/comocap.h: no '#define COMOCAP_HEADER_VERSION COMOCAP_MAKE_VERSION(a, b, c)'")
+endif()
+project(comocap VERSION ${CMAKE_MATCH_1}.${CMAKE_MATCH_2}.${CMAKE_MATCH_3} LANGUAGES C CXX
         DESCRIPTION "Cooperative motion capture SDK: live multi-user avatar poses from ranges")
 
 option(COMOCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
@@ -81,8 +94,12 @@ target_include_directories(comocap_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/include> $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/src>)
 target_link_libraries(comocap_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE TinyGLTF::TinyGLTF PkgConfig::STB comocap_warnings)
-target_compile_definitions(comocap_core PUBLIC COMOCAP_BUILDING_LIBRARY
-  COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(comocap_core PUBLIC COMOCAP_BUILDING_LIBRARY)
+# The source tree's path is compiled into the in-tree programs only (the tool's sample data, the
+# tests' fixtures), never into a library that is installed (tests/install checks the installed
+# files do not contain it).
+add_library(comocap_source_dir INTERFACE)
+target_compile_definitions(comocap_source_dir INTERFACE COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # ---- the published shared library: the C API only ------------------------------------------
 # The API layer is compiled once (an object library) into both the shared library and the
@@ -118,7 +135,17 @@ if(COMOCAP_BUILD_RENDER)
     target_link_libraries(comocap_render PUBLIC comocap_core glfw ${CMAKE_DL_LIBS}
                           PRIVATE PkgConfig::STB comocap_warnings)
     target_include_directories(comocap_render SYSTEM PUBLIC ${COMOCAP_GLCOREARB_DIR})
-    target_compile_definitions(comocap_render PUBLIC COMOCAP_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders")
+        # Shaders are found at run time (render/shader_dir.cpp): <dir of the module>/<this relative
+    # path> is where `cmake --install` puts them, relative to the installed libcomocap_render.so,
+    # so an installed tree can be moved; no absolute path is compiled in.
+    file(RELATIVE_PATH COMOCAP_SHADER_RELATIVE_DIR ${CMAKE_INSTALL_FULL_LIBDIR}
+         ${CMAKE_INSTALL_FULL_DATADIR}/comocap/shaders)
+    target_compile_definitions(comocap_render PRIVATE
+      COMOCAP_SHADER_RELATIVE_DIR="${COMOCAP_SHADER_RELATIVE_DIR}")
+    # The build tree mirrors that layout: bin/ and lib/ beside share/comocap/shaders, a link to the
+    # source shaders (edits take effect without a build step).
+    file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/comocap)
+    file(CREATE_LINK ${CMAKE_SOURCE_DIR}/shaders ${CMAKE_BINARY_DIR}/share/comocap/shaders SYMBOLIC)
     if(COMOCAP_BUILD_TESTS)
       # The command line: frames written, and bad input refused with exit code 2 and a message
       # (tests/render/render_cli_test.cpp draws a recording). The GLFW viewer runs in
@@ -154,7 +181,8 @@ endif()
 file(GLOB COMOCAP_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/comocap/*.cpp)
 add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
 set_target_properties(comocap_tool PROPERTIES OUTPUT_NAME comocap)
-target_link_libraries(comocap_tool PRIVATE comocap_api_static CLI11::CLI11 PkgConfig::STB comocap_warnings)
+target_link_libraries(comocap_tool PRIVATE comocap_api_static CLI11::CLI11 PkgConfig::STB comocap_warnings
+                      comocap_source_dir)
 if(TARGET comocap_render)
   target_link_libraries(comocap_tool PRIVATE comocap_render)
   target_compile_definitions(comocap_tool PRIVATE COMOCAP_HAVE_RENDER=1)
@@ -179,23 +207,6 @@ if(COMOCAP_FUZZ)
   add_subdirectory(tests/fuzz ${CMAKE_BINARY_DIR}/fuzz)
 endif()
 
-# ---- install: headers, shared library, CMake package, pkg-config ------------------------------
-include(CMakePackageConfigHelpers)
-install(TARGETS comocap EXPORT comocapTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY sdk/include/comocap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT comocapTargets NAMESPACE comocap:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
-configure_package_config_file(cmake/comocapConfig.cmake.in
-  ${CMAKE_BINARY_DIR}/comocapConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
-write_basic_package_version_file(${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
-  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
-install(FILES ${CMAKE_BINARY_DIR}/comocapConfig.cmake ${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
-file(RELATIVE_PATH COMOCAP_PC_UP /root/${CMAKE_INSTALL_LIBDIR}/pkgconfig /root)
-configure_file(cmake/comocap.pc.in ${CMAKE_BINARY_DIR}/comocap.pc @ONLY)
-install(FILES ${CMAKE_BINARY_DIR}/comocap.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
-
 # ---- the public rendering API: libcomocap_render.so (comocap_render.h) -----------------------
 # A shared library of its own, so that a program that only tracks never loads GL or GLFW. It
 # links libcomocap for the avatar handles it draws (one copy of tracker, retarget and avatar
@@ -217,4 +228,42 @@ if(TARGET comocap_render)
     target_link_libraries(test_api_handle PRIVATE comocap_render_shared)
     target_compile_definitions(test_api_handle PRIVATE COMOCAP_TEST_RENDER=1)
   endif()
+endif()
+
+# ---- install: headers, shared libraries, shaders, CMake package, pkg-config ------------------
+# The package: comocap::comocap always, comocap::render (COMPONENTS render) when the renderer was
+# built. Only the shared libraries are exported; their static internals (comocap_core,
+# comocap_render, glfw, the GL header directory) are PRIVATE and stay out of the interface.
+include(CMakePackageConfigHelpers)
+install(TARGETS comocap EXPORT comocapTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+set(COMOCAP_HEADERS_EXCLUDE)
+if(NOT TARGET comocap_render_shared)
+  set(COMOCAP_HEADERS_EXCLUDE PATTERN comocap_render.h EXCLUDE)  # its library is not installed
+endif()
+install(DIRECTORY sdk/include/comocap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${COMOCAP_HEADERS_EXCLUDE})
+install(EXPORT comocapTargets NAMESPACE comocap:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+if(TARGET comocap_render_shared)
+  # EXPORT_NAME render: comocap::render, the in-tree alias name.
+  set_target_properties(comocap_render_shared PROPERTIES EXPORT_NAME render)
+  install(TARGETS comocap_render_shared EXPORT comocapRenderTargets
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(EXPORT comocapRenderTargets NAMESPACE comocap:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+  # Found at run time relative to the installed library (render/shader_dir.hpp).
+  install(DIRECTORY shaders/ DESTINATION ${CMAKE_INSTALL_DATADIR}/comocap/shaders)
+endif()
+configure_package_config_file(cmake/comocapConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/comocapConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/comocapConfig.cmake ${CMAKE_BINARY_DIR}/comocapConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/comocap)
+file(RELATIVE_PATH COMOCAP_PC_UP /root/${CMAKE_INSTALL_LIBDIR}/pkgconfig /root)
+configure_file(cmake/comocap.pc.in ${CMAKE_BINARY_DIR}/comocap.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/comocap.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+if(TARGET comocap_render_shared)
+  configure_file(cmake/comocap_render.pc.in ${CMAKE_BINARY_DIR}/comocap_render.pc @ONLY)
+  install(FILES ${CMAKE_BINARY_DIR}/comocap_render.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 endif()

@@ -18,7 +18,10 @@ function(comocap_add_layer_tests layer)
     target_compile_definitions(${target} PRIVATE
       COMOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data"
-      COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}")
+      COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}"
+      COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"  # fixtures; the libraries do not have it
+      COMOCAP_TEST_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders"
+      COMOCAP_PROJECT_VERSION="${PROJECT_VERSION}")
     # One label a test (gtest_discover_tests of this CMake does not keep a list of them): the
     # layer; "render" for the GL tests of the public API (make sanitize leaves GL out); "bench" for
     # whole benchmark runs, seconds in Release and minutes under the sanitizers (left out there too).
@@ -27,10 +30,6 @@ function(comocap_add_layer_tests layer)
       set(label render)
     elseif(layer STREQUAL "tool" AND module MATCHES "^bench_")
       set(label bench)
-    endif()
-    if(layer STREQUAL "api")
-      # The handle test reads the public headers to check it calls every handle function.
-      target_compile_definitions(${target} PRIVATE COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
     endif()
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
   endforeach()
@@ -49,9 +48,21 @@ if(TARGET comocap_render)
 endif()
 
 # The installed package: install to a scratch prefix, then build and run a C99 program against it
-# with find_package and with pkg-config.
+# with find_package and with pkg-config (with the render component and a frame drawn from the
+# installed shaders when the renderer is built), and check no installed file names this tree.
+set(install_test_render OFF)
+if(TARGET comocap_render)
+  set(install_test_render ON)
+endif()
 add_test(NAME install_consumer_c99
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
           -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DC_COMPILER=${CMAKE_C_COMPILER}
+          -DVERSION=${PROJECT_VERSION} -DRENDER=${install_test_render}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install_consumer_c99 PROPERTIES LABELS install TIMEOUT 300)
+
+# Every statement of a version agrees with its one source (comocap.h, read by CMake).
+add_test(NAME version_consistency
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/version/check_versions.cmake)
+set_tests_properties(version_consistency PROPERTIES LABELS version)

@@ -521,6 +521,10 @@ std::vector<Call> calls() {
     uint32_t n = 0;
     return got(comocap_renderer_read_pixels(as<comocap_renderer>(h), 0, &n, nullptr));
   });
+  R("comocap_renderer_get_shader_dir", 0, kRenderer, [](E, uintptr_t h) {
+    const char* dir = nullptr;
+    return got(comocap_renderer_get_shader_dir(as<comocap_renderer>(h), &dir));
+  });
   R("comocap_renderer_present", 0, kRenderer, [](E, uintptr_t h) { return got(comocap_renderer_present(as<comocap_renderer>(h))); });
   c.push_back({"comocap_renderer_should_close", 0, kRenderer, Expect::kZero, false,
                [](E, uintptr_t h) { return got(comocap_renderer_should_close(as<comocap_renderer>(h))); }});

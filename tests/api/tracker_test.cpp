@@ -86,7 +86,7 @@ std::vector<comocap_range_measurement> ranges_at(double t, int users, int per_us
 
 TEST(CApi, VersionsMatch) {
   EXPECT_EQ(COMOCAP_VERSION_MAJOR(comocap_get_version()), COMOCAP_VERSION_MAJOR(COMOCAP_HEADER_VERSION));
-  EXPECT_STREQ(comocap_get_version_string(), "0.1.0");
+  EXPECT_STREQ(comocap_get_version_string(), COMOCAP_PROJECT_VERSION);  // CMake's, read from comocap.h
   EXPECT_EQ(COMOCAP_MAKE_VERSION(1, 2, 3) >> 22, 1u);
 }
 

@@ -259,7 +259,7 @@ TEST(RendererBadInput, ShaderThatDoesNotCompileGivesItsLog) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::path(COMOCAP_BINARY_DIR) / "bad-shaders";
   fs::create_directories(dir);
-  for (const auto& e : fs::directory_iterator(COMOCAP_SHADER_DIR))
+  for (const auto& e : fs::directory_iterator(COMOCAP_TEST_SHADER_DIR))
     fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
   std::ofstream(dir / "avatar.frag") << "#version 330 core\nout vec4 o;\nvoid main() { o = undefined_thing; }\n";
   RendererOptions options;
@@ -271,7 +271,7 @@ TEST(RendererBadInput, ShaderThatDoesNotCompileGivesItsLog) {
   EXPECT_NE(s.message().find("undefined_thing"), std::string::npos) << s.message();  // the compiler's log
   EXPECT_EQ(r, nullptr);
   fs::remove(dir / "floor.vert");
-  std::ofstream(dir / "avatar.frag") << std::ifstream(fs::path(COMOCAP_SHADER_DIR) / "avatar.frag").rdbuf();
+  std::ofstream(dir / "avatar.frag") << std::ifstream(fs::path(COMOCAP_TEST_SHADER_DIR) / "avatar.frag").rdbuf();
   EXPECT_EQ(Renderer::create(osmesa(), options, &r).code(), COMOCAP_ERROR_FILE_IO);
 }
 

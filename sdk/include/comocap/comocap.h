@@ -70,14 +70,16 @@ extern "C" {
 /** The patch of a packed version. */
 #define COMOCAP_VERSION_PATCH(v) ((uint32_t)(v)&0xFFFu)
 
-/** The version of the headers you compile against. */
+/** The version of the headers you compile against: the one place the version is stated (CMake
+ *  reads it for project(VERSION), the packages and the SONAME; tests/version checks the docs). */
 #define COMOCAP_HEADER_VERSION COMOCAP_MAKE_VERSION(0, 1, 0)
 
 /** The version of the library at run time. Compare its major with the header's: they must match.
  *  Any thread. */
 COMOCAP_API uint32_t comocap_get_version(void);
 
-/** The library version as text ("0.1.0"), static storage. Any thread. */
+/** The library version as text, "major.minor.patch" of comocap_get_version(), static storage. Any
+ *  thread. */
 COMOCAP_API const char* comocap_get_version_string(void);
 
 /* ---------------------------------------------------------------------------------------------

@@ -7,6 +7,18 @@
  * RGBA8, top row first. An avatar is drawn in the pose its comocap_avatar handle holds
  * (comocap_avatar.h: the retargeter's latest pose, or the rest pose).
  *
+ * Shaders: the renderer compiles GLSL sources (avatar, floor and overlay, .vert and .frag) read
+ * at run time from the first of:
+ *   1. comocap_renderer_create_info::shader_dir, when not NULL (that directory only);
+ *   2. the COMOCAP_SHADER_DIR environment variable, when set and not empty (that directory only);
+ *   3. <dir of libcomocap_render.so>/../share/comocap/shaders: where `cmake --install` puts them
+ *      (precisely: the install datadir relative to the install libdir), so a moved install works;
+ *   4. <that dir>/../share/comocap/shaders in a build tree (bin/ and lib/ beside share/, a link to
+ *      the source shaders/), for in-tree programs.
+ * 3 and 4 count only when they hold all six files. When nothing fits, comocap_renderer_create
+ * fails with COMOCAP_ERROR_FILE_IO and a message naming every directory tried;
+ * comocap_renderer_get_shader_dir() tells which one a renderer uses.
+ *
  * Threads: a renderer owns an OpenGL context; create it and make every call on it from one
  * thread. The avatars it draws must not be updated (comocap_retarget_update) during
  * comocap_renderer_draw().
@@ -40,7 +52,7 @@ typedef struct comocap_renderer_create_info {
   comocap_render_target target;
   int32_t width, height;        /**< framebuffer pixels, 1..8192 */
   const char* title;            /**< window title; NULL = "comocap" */
-  const char* shader_dir;       /**< NULL = the shaders of the build tree */
+  const char* shader_dir;       /**< NULL = look up (see "Shaders" above); else this directory only */
   uint32_t max_markers;         /**< overlay transceivers per frame */
   uint32_t max_links;           /**< overlay measurement links per frame */
 } comocap_renderer_create_info;
@@ -50,7 +62,8 @@ typedef struct comocap_renderer_create_info {
 /** Creates a renderer. Any thread (which then owns it). On failure *out_renderer is NULL and, if
  *  error_message is not NULL, the reason is written there (truncated to error_capacity).
  *  Errors: INVALID_ARGUMENT (a size outside 1..8192, zero capacities), STRUCTURE_TYPE,
- *  GL_CONTEXT (no OSMesa / no display / no GL 3.3 core), SHADER, FILE_IO (shaders missing). */
+ *  GL_CONTEXT (no OSMesa / no display / no GL 3.3 core), SHADER, FILE_IO (no shader directory
+ *  found, or one missing a file: the message names the directories tried). */
 COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create_info* info,
                                                    comocap_renderer* out_renderer,
                                                    char* error_message, size_t error_capacity);
@@ -69,6 +82,11 @@ typedef struct comocap_render_avatar_info {
   float tint[4];                /**< RGBA multiplier; {1,1,1,1} = the file's colours */
 } comocap_render_avatar_info;
 #define COMOCAP_RENDER_AVATAR_INFO_INIT {COMOCAP_TYPE_RENDER_AVATAR_INFO, NULL, NULL, NULL, {1, 1, 1, 1}}
+
+/** The directory the renderer's shaders were read from (the lookup's answer, see "Shaders"
+ *  above), owned by the renderer and valid until it is destroyed. Errors: INVALID_ARGUMENT
+ *  (out_dir NULL). */
+COMOCAP_API comocap_result comocap_renderer_get_shader_dir(comocap_renderer renderer, const char** out_dir);
 
 /** Uploads an avatar; *out_index is its place in comocap_render_frame_info::visible. Errors:
  *  INVALID_ARGUMENT (avatar not loaded, or the file's nodes/skins differ from it), FILE_IO,

@@ -1,6 +1,7 @@
 // The C entry points of comocap.h: versions, results, rigs and trackers.
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "api/api_internal.hpp"
 
@@ -16,7 +17,6 @@ namespace filter = comocap::filter;
 
 namespace {
 
-constexpr const char* kVersionString = "0.1.0";
 
 const char* result_name(comocap_result r) {
   switch (r) {
@@ -98,7 +98,13 @@ filter::TrackerConfig config_from(const comocap_tracker_config& c) {
 extern "C" {
 
 COMOCAP_API uint32_t comocap_get_version(void) { return COMOCAP_HEADER_VERSION; }
-COMOCAP_API const char* comocap_get_version_string(void) { return kVersionString; }
+COMOCAP_API const char* comocap_get_version_string(void) {
+  // Spelled from COMOCAP_HEADER_VERSION, the one source of the version (thread-safe static init).
+  static const std::string text = std::to_string(COMOCAP_VERSION_MAJOR(COMOCAP_HEADER_VERSION)) + "." +
+                                  std::to_string(COMOCAP_VERSION_MINOR(COMOCAP_HEADER_VERSION)) + "." +
+                                  std::to_string(COMOCAP_VERSION_PATCH(COMOCAP_HEADER_VERSION));
+  return text.c_str();
+}
 COMOCAP_API const char* comocap_result_to_string(comocap_result result) { return result_name(result); }
 
 COMOCAP_API const char* comocap_method_name(comocap_method method) {

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "render/pose.hpp"
+#include "render/shader_dir.hpp"
 
 namespace comocap::render {
 namespace {
@@ -292,10 +293,12 @@ Renderer::~Renderer() {
     if (p) gl.DeleteProgram(p);
 }
 
-Status Renderer::create(GlContext& context, const RendererOptions& options, std::unique_ptr<Renderer>* out) {
+Status Renderer::create(GlContext& context, const RendererOptions& requested, std::unique_ptr<Renderer>* out) {
   if (out == nullptr) return Status(COMOCAP_ERROR_INVALID_ARGUMENT, "Renderer::create: out is NULL");
-  if (options.max_skins_per_frame < 1 || options.max_markers < 0 || options.max_links < 0)
+  if (requested.max_skins_per_frame < 1 || requested.max_markers < 0 || requested.max_links < 0)
     return Status(COMOCAP_ERROR_INVALID_ARGUMENT, "Renderer::create: negative or zero capacities");
+  RendererOptions options = requested;
+  COMOCAP_RETURN_IF_ERROR(find_shader_dir(requested.shader_dir, &options.shader_dir));
   COMOCAP_RETURN_IF_ERROR(context.make_current());
   std::unique_ptr<Renderer> r(new Renderer(context, options));
   Impl& im = *r->impl_;

@@ -21,17 +21,15 @@
 #include "render/context.hpp"
 #include "render/image.hpp"
 
-#ifndef COMOCAP_SHADER_DIR
-#define COMOCAP_SHADER_DIR "shaders"
-#endif
-
 namespace comocap::render {
 
 inline constexpr int kMaxJointsPerSkin = 256;  // the Joints block in shaders/avatar.vert
 inline constexpr int kMaxImageSize = 8192;     // per side
 
 struct RendererOptions {
-  std::string shader_dir = COMOCAP_SHADER_DIR;
+  // Empty: found at run time (render/shader_dir.hpp: COMOCAP_SHADER_DIR, then the installed
+  // share/comocap/shaders beside the library, then the build tree's); else that directory only.
+  std::string shader_dir;
   int width = 512, height = 512;
   int max_skins_per_frame = 32;  // skin uploads (instances x skins) in one frame
   int max_markers = 1024;        // transceivers per frame
@@ -91,8 +89,8 @@ Eigen::Vector4f link_color(LinkKind kind);
 
 class Renderer {
  public:
-  // Compiles the shaders in options.shader_dir (COMOCAP_ERROR_SHADER with the compiler's log, or
-  // COMOCAP_ERROR_FILE_IO for a missing file) and makes a width x height framebuffer
+  // Compiles the shaders of options.shader_dir or of the directory found (COMOCAP_ERROR_SHADER with
+  // the compiler's log, or COMOCAP_ERROR_FILE_IO for a missing file, naming the directories tried) and makes a width x height framebuffer
   // (COMOCAP_ERROR_INVALID_ARGUMENT outside 1..kMaxImageSize or the GL limits).
   static Status create(GlContext& context, const RendererOptions& options, std::unique_ptr<Renderer>* out);
   ~Renderer();
@@ -109,6 +107,8 @@ class Renderer {
   Status resize(int width, int height);
   int width() const { return width_; }
   int height() const { return height_; }
+  // The directory the shaders were read from.
+  const std::string& shader_dir() const { return options_.shader_dir; }
 
   // Draws one frame into the framebuffer. Mismatched instance data is COMOCAP_ERROR_INVALID_ARGUMENT,
   // a NaN in a matrix COMOCAP_ERROR_NOT_FINITE; nothing is drawn then.

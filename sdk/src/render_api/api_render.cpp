@@ -315,6 +315,16 @@ COMOCAP_API comocap_result comocap_renderer_read_pixels(comocap_renderer h_h, ui
   });
 }
 
+COMOCAP_API comocap_result comocap_renderer_get_shader_dir(comocap_renderer h_h, const char** out_dir) {
+  RendererObject* h = resolve<RendererObject>(h_h);
+  if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  return guard(h, [&]() -> comocap_result {
+    if (out_dir == nullptr) return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_get_shader_dir: out_dir is NULL");
+    *out_dir = h->renderer->shader_dir().c_str();
+    return h->ok();
+  });
+}
+
 COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t width, int32_t height, const uint8_t* rgba,
                                                     char* error_message, size_t error_capacity) {
   std::string message;
