@@ -2,6 +2,7 @@
 #include "comocap/comocap_render.h"
 
 #include <gtest/gtest.h>
+#include <stdlib.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -42,6 +43,34 @@ size_t non_background(const std::vector<uint8_t>& px) {
   for (size_t i = 4; i + 3 < px.size(); i += 4)
     if (px[i] != px[0] || px[i + 1] != px[1] || px[i + 2] != px[2]) ++n;
   return n;
+}
+
+// The shaders are found beside build/lib/libcomocap_render.so (build/share/comocap/shaders, the
+// build tree's link to shaders/); COMOCAP_SHADER_DIR and shader_dir override it, alone.
+TEST_F(Fixture, ShadersAreFoundBesideTheLibraryOrWhereTold) {
+  namespace fs = std::filesystem;
+  ASSERT_EQ(create(16, 16), COMOCAP_SUCCESS) << error;
+  const char* dir = nullptr;
+  ASSERT_EQ(comocap_renderer_get_shader_dir(renderer, &dir), COMOCAP_SUCCESS);
+  EXPECT_EQ(fs::path(dir), (fs::path(COMOCAP_BINARY_DIR) / "share/comocap/shaders").lexically_normal());
+  EXPECT_EQ(comocap_renderer_get_shader_dir(renderer, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
+  comocap_renderer_destroy(renderer);
+  renderer = nullptr;
+
+  const std::string missing = std::string(COMOCAP_BINARY_DIR) + "/no-such-shaders";
+  ASSERT_EQ(setenv("COMOCAP_SHADER_DIR", missing.c_str(), 1), 0);
+  EXPECT_EQ(create(16, 16), COMOCAP_ERROR_FILE_IO);
+  EXPECT_EQ(renderer, nullptr);
+  EXPECT_NE(std::string(error).find(missing + " (COMOCAP_SHADER_DIR) is not a directory"), std::string::npos) << error;
+  // The explicit directory wins over the environment.
+  comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+  ci.width = ci.height = 16;
+  const std::string source_shaders = COMOCAP_TEST_SHADER_DIR;
+  ci.shader_dir = source_shaders.c_str();
+  ASSERT_EQ(comocap_renderer_create(&ci, &renderer, error, sizeof error), COMOCAP_SUCCESS) << error;
+  ASSERT_EQ(comocap_renderer_get_shader_dir(renderer, &dir), COMOCAP_SUCCESS);
+  EXPECT_EQ(std::string(dir), source_shaders);
+  unsetenv("COMOCAP_SHADER_DIR");
 }
 
 TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {

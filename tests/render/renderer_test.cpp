@@ -13,6 +13,7 @@
 
 #include "fixtures.hpp"
 #include "render/pose.hpp"
+#include "render/shader_dir.hpp"
 #include "render_env.hpp"
 
 // Counts C++ heap allocations while enabled (the per-frame path must make none).
@@ -255,6 +256,59 @@ TEST(RendererBadInput, SizeZeroOrHugeIsInvalidArgument) {
   EXPECT_TRUE(r->draw(Scene{}).is_ok());
 }
 
+// ---- where the shaders come from (render/shader_dir.hpp, docs/renderer.md "Shaders") ----
+
+TEST(ShaderDir, InstalledLayoutBesideTheLibraryThenTheBuildTree) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(COMOCAP_BINARY_DIR) / "shader-dir-test";
+  fs::remove_all(root);
+  const fs::path lib = root / "prefix" / "lib", installed = root / "prefix" / "share" / "comocap" / "shaders";
+  fs::create_directories(lib);
+  const std::string module = (lib / "libcomocap_render.so.0").string();
+  std::string dir;
+  // Nothing there: FILE_IO naming the directory tried and the module it was relative to.
+  Status s = find_shader_dir("", "", module, &dir);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_FILE_IO);
+  EXPECT_NE(s.message().find(installed.string() + " is not a directory"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find(module), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("COMOCAP_SHADER_DIR"), std::string::npos) << s.message();
+  // An incomplete directory does not count; a complete one does.
+  fs::create_directories(installed);
+  for (const std::string& name : shader_file_names())
+    if (name != "overlay.frag") fs::copy_file(fs::path(COMOCAP_TEST_SHADER_DIR) / name, installed / name);
+  s = find_shader_dir("", "", module, &dir);
+  EXPECT_NE(s.message().find("has no overlay.frag"), std::string::npos) << s.message();
+  fs::copy_file(fs::path(COMOCAP_TEST_SHADER_DIR) / "overlay.frag", installed / "overlay.frag");
+  ASSERT_TRUE(find_shader_dir("", "", module, &dir).is_ok());
+  EXPECT_EQ(dir, installed.string());
+  // Overrides are used alone: the environment's, then the explicit one wins; a wrong one is an error.
+  ASSERT_TRUE(find_shader_dir("", COMOCAP_TEST_SHADER_DIR, module, &dir).is_ok());
+  EXPECT_EQ(dir, COMOCAP_TEST_SHADER_DIR);
+  ASSERT_TRUE(find_shader_dir(installed.string(), COMOCAP_TEST_SHADER_DIR, module, &dir).is_ok());
+  EXPECT_EQ(dir, installed.string());
+  s = find_shader_dir("", (root / "nowhere").string(), module, &dir);
+  EXPECT_EQ(s.code(), COMOCAP_ERROR_FILE_IO);
+  EXPECT_NE(s.message().find((root / "nowhere").string() + " (COMOCAP_SHADER_DIR) is not a directory"), std::string::npos)
+      << s.message();
+  s = find_shader_dir((root / "nowhere").string(), "", module, &dir);
+  EXPECT_NE(s.message().find("(the shader_dir given)"), std::string::npos) << s.message();
+  fs::remove_all(root);
+}
+
+TEST(ShaderDir, InTreeProgramsFindTheBuildTreeLink) {
+  namespace fs = std::filesystem;
+  // This test program is build/bin/test_render_renderer: its module is found, and the build tree's
+  // share/comocap/shaders (a link to the source shaders) is what the lookup answers.
+  const std::string module = renderer_module_path();
+  EXPECT_EQ(fs::path(module).filename(), "test_render_renderer") << module;
+  std::string dir;
+  ASSERT_TRUE(find_shader_dir("", "", module, &dir).is_ok());
+  EXPECT_EQ(fs::canonical(dir), fs::canonical(COMOCAP_TEST_SHADER_DIR));
+  EXPECT_EQ(fs::path(dir), (fs::path(COMOCAP_BINARY_DIR) / "share/comocap/shaders").lexically_normal());
+  auto r = make_renderer(16, 16);
+  EXPECT_EQ(r->shader_dir(), dir);
+}
+
 TEST(RendererBadInput, ShaderThatDoesNotCompileGivesItsLog) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::path(COMOCAP_BINARY_DIR) / "bad-shaders";
@@ -272,7 +326,10 @@ TEST(RendererBadInput, ShaderThatDoesNotCompileGivesItsLog) {
   EXPECT_EQ(r, nullptr);
   fs::remove(dir / "floor.vert");
   std::ofstream(dir / "avatar.frag") << std::ifstream(fs::path(COMOCAP_TEST_SHADER_DIR) / "avatar.frag").rdbuf();
-  EXPECT_EQ(Renderer::create(osmesa(), options, &r).code(), COMOCAP_ERROR_FILE_IO);
+  const Status missing = Renderer::create(osmesa(), options, &r);
+  EXPECT_EQ(missing.code(), COMOCAP_ERROR_FILE_IO);
+  EXPECT_NE(missing.message().find(dir.string() + " (the shader_dir given) has no floor.vert"), std::string::npos)
+      << missing.message();
 }
 
 TEST(RendererBadInput, NoOsmesaLibraryIsAGlContextError) {

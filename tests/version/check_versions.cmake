@@ -39,6 +39,7 @@ foreach(spec
     "docs/getting-started.md|pkg-config --modversion comocap +# ([0-9.]+)|${VERSION}"
     "docs/plugin.md|the library is ([0-9.]+)\\)|${VERSION}"
     "docs/plugin.md|: comocap ([0-9.]+), table|${VERSION}"
+    "docs/Doxyfile|PROJECT_NUMBER += ([0-9.]+)|${VERSION}"
     "tests/install/consumer/CMakeLists.txt|find_package\\(comocap ([0-9.]+) |${major_minor}")
   string(REPLACE "|" ";" parts "${spec}")
   list(GET parts 0 rel)
