@@ -46,11 +46,13 @@ typedef enum comocap_render_target {
   COMOCAP_RENDER_TARGET_MAX_ENUM = 0x7FFFFFFF
 } comocap_render_target;
 
+/** How to create a renderer (comocap_renderer_create). */
 typedef struct comocap_renderer_create_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_RENDERER_CREATE_INFO */
-  const void* next;
-  comocap_render_target target;
-  int32_t width, height;        /**< framebuffer pixels, 1..8192 */
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
+  comocap_render_target target; /**< off-screen (OSMesa) or a window */
+  int32_t width;                /**< framebuffer pixels, 1..8192 */
+  int32_t height;               /**< framebuffer pixels, 1..8192 */
   const char* title;            /**< window title; NULL = "comocap" */
   const char* shader_dir;       /**< NULL = look up (see "Shaders" above); else this directory only */
   uint32_t max_markers;         /**< overlay transceivers per frame */
@@ -72,9 +74,10 @@ COMOCAP_API void comocap_renderer_destroy(comocap_renderer renderer);
 /** The last error's message, owned by the renderer, valid until its next call. */
 COMOCAP_API const char* comocap_renderer_last_error(comocap_renderer renderer);
 
+/** An avatar to draw (comocap_renderer_add_avatar). */
 typedef struct comocap_render_avatar_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_RENDER_AVATAR_INFO */
-  const void* next;
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   comocap_avatar avatar;        /**< loaded; must outlive the renderer; its pose is drawn */
   /** The file the avatar was loaded from: the renderer reads the meshes and textures from it
    *  (comocap_avatar.h does not expose them). Its nodes and skins must match the avatar's. */
@@ -104,7 +107,7 @@ typedef enum comocap_render_camera {
 
 /** An overlay transceiver: a sphere, and its 3-sigma ellipsoid when covariance is not zero. */
 typedef struct comocap_render_marker {
-  float position[3];
+  float position[3];    /**< room frame, m */
   float covariance[9];  /**< m^2, row-major; all zero: no ellipsoid */
   uint32_t user;        /**< index colouring body transceivers per user */
   int32_t environment;  /**< non-zero: a room-fixed transceiver, drawn grey */
@@ -112,24 +115,26 @@ typedef struct comocap_render_marker {
 
 /** An overlay measurement link. kind: 0 environment, 1 intra-user, 2 inter-user. */
 typedef struct comocap_render_link {
-  float from[3], to[3];
-  uint32_t kind;
+  float from[3];        /**< one end, room frame, m */
+  float to[3];          /**< the other end, room frame, m */
+  uint32_t kind;        /**< 0 environment, 1 intra-user, 2 inter-user (the colour) */
 } comocap_render_link;
 
+/** One frame (comocap_renderer_draw): camera, visible avatars, overlays, floor. */
 typedef struct comocap_render_frame_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_RENDER_FRAME_INFO */
-  const void* next;
-  comocap_render_camera camera;
+  const void* next;             /**< extension chain: NULL (no extension is defined yet) */
+  comocap_render_camera camera; /**< the preset the view is set up from */
   float focus[3];               /**< what the camera looks at (m) */
   float extent;                 /**< m that must fit in the vertical field of view */
   float across[3];              /**< CONTACT: horizontal view direction; ignored otherwise */
   /** Per added avatar (in add order): draw it when non-zero. NULL: draw all. */
   const uint8_t* visible;
-  uint32_t visible_count;
-  const comocap_render_marker* markers;
-  uint32_t marker_count;
-  const comocap_render_link* links;
-  uint32_t link_count;
+  uint32_t visible_count;       /**< entries of visible: the avatar count (0 with NULL) */
+  const comocap_render_marker* markers; /**< overlay transceivers; NULL when marker_count is 0 */
+  uint32_t marker_count;        /**< at most comocap_renderer_create_info::max_markers */
+  const comocap_render_link* links;     /**< overlay measurement links; NULL when link_count is 0 */
+  uint32_t link_count;          /**< at most comocap_renderer_create_info::max_links */
   int32_t floor;                /**< non-zero: draw the floor grid */
 } comocap_render_frame_info;
 #define COMOCAP_RENDER_FRAME_INFO_INIT                                                              \
