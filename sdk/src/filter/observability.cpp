@@ -11,6 +11,19 @@
 namespace comocap::filter {
 
 namespace {
+// Health (COMOCAP_STATUS_DIVERGING): per user, exponentially weighted means over its innovations,
+// with a memory of about 1 / kHealthForgetting measurements. A consistent filter's NIS averages 1
+// (1 dof); each NIS is clamped at kHealthNisClamp so one wild range cannot dominate the mean. The
+// user is reported diverging when the mean NIS of its accepted ranges exceeds kDivergingNis or
+// the share of its ranges the gate refuses exceeds kDivergingGatedShare.
+constexpr double kHealthForgetting = 1.0 / 200.0;
+constexpr double kHealthNisClamp = 100.0;
+constexpr double kDivergingNis = 5.0;
+constexpr double kDivergingGatedShare = 0.5;
+// A weak mode of a group counts as a rotation when its rotation part (unit-norm mode vectors) has
+// a singular value above this, else as a translation.
+constexpr double kRotationPartMin = 0.05;
+
 Mat3 skew(const Vec3& v) {
   Mat3 s;
   s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
@@ -79,10 +92,9 @@ void ObservabilityMonitor::add_link(double t, int user_a, int user_b) {
 
 void ObservabilityMonitor::add_innovation(double t, int user, double nis, bool gated) {
   const size_t u = static_cast<size_t>(user);
-  // Per-measurement forgetting with a memory of about 200 measurements.
-  const double alpha = 1.0 / 200.0;
+  const double alpha = kHealthForgetting;
   (void)t;
-  nis_avg_[u] += alpha * ((gated ? 0.0 : std::min(nis, 100.0)) - nis_avg_[u]) * (gated ? 0.0 : 1.0);
+  nis_avg_[u] += alpha * ((gated ? 0.0 : std::min(nis, kHealthNisClamp)) - nis_avg_[u]) * (gated ? 0.0 : 1.0);
   gated_avg_[u] += alpha * ((gated ? 1.0 : 0.0) - gated_avg_[u]);
 }
 
@@ -94,7 +106,7 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
   for (size_t b = 0; b < body_user_.size(); ++b) {
     if (body_user_[b] == user && !initialised[b]) s.flags |= COMOCAP_STATUS_NOT_INITIALISED;
   }
-  if (nis_avg_[u] > 5.0 || gated_avg_[u] > 0.5) s.flags |= COMOCAP_STATUS_DIVERGING;
+  if (nis_avg_[u] > kDivergingNis || gated_avg_[u] > kDivergingGatedShare) s.flags |= COMOCAP_STATUS_DIVERGING;
 
   if (!rigid_) {
     // Each transceiver on its own: the weakest 3-D direction over the user's transceivers.
@@ -130,7 +142,7 @@ UserStatus ObservabilityMonitor::status(int user, double now, const std::vector<
     Eigen::JacobiSVD<Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 6>> svd(Nr, Eigen::ComputeFullU);
     const auto sv = svd.singularValues();
     int rot_rank = 0;
-    for (Eigen::Index i = 0; i < sv.size(); ++i) rot_rank += sv(i) > 0.05 ? 1 : 0;
+    for (Eigen::Index i = 0; i < sv.size(); ++i) rot_rank += sv(i) > kRotationPartMin ? 1 : 0;
     if (rot_rank > 0) {
       s.flags |= COMOCAP_STATUS_ROTATION_UNOBSERVABLE;
       s.axis = svd.matrixU().col(0);

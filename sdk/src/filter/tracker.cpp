@@ -19,6 +19,11 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kMinSigma = 1e-6;  // 1 micrometre: anything smaller is not a physical range sigma
 constexpr double kMaxSigma = 10.0;
 constexpr double kInitWindow = 0.5;  // s: ranges used to multilaterate a transceiver
+// Multilateration (a start, or a transceiver put back after a lost lock): anchors whose geometry
+// matrix has its smallest eigenvalue under kCoplanarRatio x its largest count as coplanar (no
+// fix), and a fit whose RMS range residual exceeds kMultilaterationMaxResidual is refused.
+constexpr double kCoplanarRatio = 1e-3;
+constexpr double kMultilaterationMaxResidual = 0.25;  // m
 constexpr double kUnobservableSigma = 0.05;  // m: a weaker absolute mode is reported
 
 // Upper chi-square quantile for 3 dof with the same tail probability as `g1` for 1 dof.
@@ -1034,7 +1039,7 @@ bool Tracker::try_initialise(int body, double t) {
     Atb += row * rhs;
   }
   Eigen::SelfAdjointEigenSolver<Mat3> es(AtA, Eigen::EigenvaluesOnly);
-  if (es.eigenvalues()(0) < 1e-3 * std::max(es.eigenvalues()(2), 1e-12)) return false;  // coplanar anchors
+  if (es.eigenvalues()(0) < kCoplanarRatio * std::max(es.eigenvalues()(2), 1e-12)) return false;  // coplanar anchors
   Vec3 p = AtA.ldlt().solve(Atb);
   for (int it = 0; it < 10; ++it) {
     Mat3 JtJ = Mat3::Zero();
@@ -1055,7 +1060,7 @@ bool Tracker::try_initialise(int body, double t) {
     sq += e * e;
   }
   const double rms = std::sqrt(sq / n);
-  if (!p.allFinite() || rms > 0.25) return false;
+  if (!p.allFinite() || rms > kMultilaterationMaxResidual) return false;
   init_body(body, p, Vec3::Zero(), std::max(config_.initial_position_sigma, 3.0 * rms),
             config_.initial_velocity_sigma);
   return true;
