@@ -17,6 +17,8 @@ import os
 import re
 import sys
 
+import doc_markers
+
 METHODS = ["comocap", "ms-comocap", "env-only", "joint"]
 
 # `bench paper` variants: (name, options added to `bench paper --json F`, slow).
@@ -330,20 +332,7 @@ def render(json_dir, doc_path, out_path):
             j[name] = json.load(fh)
     with open(doc_path) as fh:
         doc = fh.read()
-    found = set()
-
-    def replace(match):
-        name = match.group(1)
-        if name not in RENDER:
-            sys.exit("%s: unknown paper table %r" % (doc_path, name))
-        found.add(name)
-        return match.group(0).split("\n", 1)[0] + "\n" + RENDER[name](j) + match.group(2)
-
-    doc = re.sub(r"<!-- paper table ([\w-]+): begin[^\n]*\n.*?(<!-- paper table \1: end -->)", replace, doc,
-                 flags=re.S)
-    missing = set(RENDER) - found
-    if missing:
-        sys.exit("%s: no markers for the paper tables %s" % (doc_path, ", ".join(sorted(missing))))
+    doc = doc_markers.fill(doc, "paper", RENDER, lambda name: j, doc_path)
     with open(out_path, "w") as fh:
         fh.write(doc)
 

@@ -11,8 +11,9 @@ load are printed with them; scripts/update-figures.sh checks the deterministic p
 against a fresh one (scripts/bench_json.py). Only the standard library.
 """
 import json
-import re
 import sys
+
+import doc_markers
 
 METHOD_ORDER = ["comocap", "ms-comocap", "env-only", "joint"]
 
@@ -264,20 +265,8 @@ def main():
         data["schedule"] = json.load(fh)
     with open(doc_path) as fh:
         doc = fh.read()
-    found = set()
-
-    def replace(match):
-        name = match.group(1)
-        if name not in RENDER:
-            sys.exit("%s: unknown perf table %r" % (doc_path, name))
-        found.add(name)
-        source = data["schedule"] if name.startswith("schedule") else data["filter"]
-        return match.group(0).split("\n", 1)[0] + "\n" + RENDER[name](source) + match.group(2)
-
-    doc = re.sub(r"<!-- perf table ([\w-]+): begin[^\n]*\n.*?(<!-- perf table \1: end -->)", replace, doc, flags=re.S)
-    missing = set(RENDER) - found
-    if missing:
-        sys.exit("%s: no markers for the perf tables %s" % (doc_path, ", ".join(sorted(missing))))
+    doc = doc_markers.fill(doc, "perf", RENDER,
+                           lambda name: data["schedule"] if name.startswith("schedule") else data["filter"], doc_path)
     with open(out_path, "w") as fh:
         fh.write(doc)
 
