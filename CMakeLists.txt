@@ -81,20 +81,62 @@ if((COMOCAP_SANITIZE OR COMOCAP_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang"
   set(COMOCAP_NO_UNDEFINED "")
 endif()
 
-# ---- the core: every layer below the C API, one folder each --------------------------------
-# Layers (data flows down the list): core -> filter -> sim, io -> avatar -> retarget.
+# ---- the layers: one static library per folder of sdk/src ----------------------------------
+# The data's way (docs/architecture.md): core -> filter -> sim, io -> avatar -> retarget. Each
+# layer links PUBLIC exactly the layers it includes, and its headers are reachable only through
+# its target: sdk/src is on no include path; each layer gets an include root of its own in the
+# build tree, ${CMAKE_BINARY_DIR}/layer-include/<layer>/, holding one link <layer> ->
+# sdk/src/<layer>. So `#include "sim/bvh.hpp"` compiles only in a target that links the sim layer
+# (tests/layers checks that a wrong include fails to build). scripts/check-architecture.sh keeps
+# the table in docs/architecture.md equal to these edges.
+function(comocap_layer_include target layer)
+  set(root ${CMAKE_BINARY_DIR}/layer-include/${layer})
+  file(MAKE_DIRECTORY ${root})
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/sdk/src/${layer} ${root}/${layer} SYMBOLIC)
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE $<BUILD_INTERFACE:${root}>)
+  else()
+    target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${root}>)
+  endif()
+endfunction()
+# comocap_add_layer(<layer> [LINKS <layer>...] [PUBLIC_DEPS <target>...] [PRIVATE_DEPS <target>...])
+# -> comocap_layer_<layer>, the sources sdk/src/<layer>/*.cpp.
+function(comocap_add_layer layer)
+  cmake_parse_arguments(arg "" "" "LINKS;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/${layer}/*.cpp)
+  add_library(comocap_layer_${layer} STATIC ${sources})
+  comocap_layer_include(comocap_layer_${layer} ${layer})
+  list(TRANSFORM arg_LINKS PREPEND comocap_layer_)
+  target_link_libraries(comocap_layer_${layer} PUBLIC ${arg_LINKS} ${arg_PUBLIC_DEPS}
+                        PRIVATE ${arg_PRIVATE_DEPS} comocap_warnings)
+endfunction()
+
+# core: ids, status codes (the public comocap.h), limits, the rig and its JSON file.
+comocap_add_layer(core PUBLIC_DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+target_include_directories(comocap_layer_core PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/include>)
+target_compile_definitions(comocap_layer_core PUBLIC COMOCAP_BUILDING_LIBRARY)
+# filter: the tracker (motion and range models, the steps, observability).
+comocap_add_layer(filter LINKS core PUBLIC_DEPS Threads::Threads)
+# sim: BVH and CSV motion, placement, rooms, the measurement model, evaluation.
+comocap_add_layer(sim LINKS core filter)
+# io: the wire format, UDP, recordings, ordering and ingest.
+comocap_add_layer(io LINKS core filter PUBLIC_DEPS Threads::Threads)
+# avatar: glTF/VRM import (the only user of tinygltf, whose header includes stb_image), skinning.
+comocap_add_layer(avatar LINKS core PRIVATE_DEPS TinyGLTF::TinyGLTF PkgConfig::STB)
+# retarget: skeleton, solver, calibration, avatar retargeting, contacts.
+# retarget -> sim is the one edge against the data's direction still to remove: retarget uses
+# sim's BVH parser (sim/bvh.hpp) and transceiver placement (sim/placement.hpp) for its reference
+# skeleton; moving those two below retarget removes it.
+comocap_add_layer(retarget LINKS core avatar sim)
+
+# comocap_core: every layer below the C API, the one target the API, the tool, the plugin, the
+# tests and the fuzz targets link.
 set(COMOCAP_CORE_LAYERS core filter sim io avatar retarget)
-set(COMOCAP_CORE_SOURCES)
+add_library(comocap_core INTERFACE)
 foreach(layer ${COMOCAP_CORE_LAYERS})
-  file(GLOB layer_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/${layer}/*.cpp)
-  list(APPEND COMOCAP_CORE_SOURCES ${layer_sources})
+  target_link_libraries(comocap_core INTERFACE comocap_layer_${layer})
 endforeach()
-add_library(comocap_core STATIC ${COMOCAP_CORE_SOURCES})
-target_include_directories(comocap_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/include> $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/sdk/src>)
-target_link_libraries(comocap_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-                      PRIVATE TinyGLTF::TinyGLTF PkgConfig::STB comocap_warnings)
-target_compile_definitions(comocap_core PUBLIC COMOCAP_BUILDING_LIBRARY)
 # The source tree's path is compiled into the in-tree programs only (the tool's sample data, the
 # tests' fixtures), never into a library that is installed (tests/install checks the installed
 # files do not contain it).
@@ -105,8 +147,13 @@ target_compile_definitions(comocap_source_dir INTERFACE COMOCAP_SOURCE_DIR="${CM
 # The API layer is compiled once (an object library) into both the shared library and the
 # static archive the tool and the plugin use.
 file(GLOB COMOCAP_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/*.cpp)
+# comocap_api_headers: the API layer's include root ("api/...", for the tool and the render API)
+# on top of every layer.
+add_library(comocap_api_headers INTERFACE)
+comocap_layer_include(comocap_api_headers api)
+target_link_libraries(comocap_api_headers INTERFACE comocap_core)
 add_library(comocap_api_objects OBJECT ${COMOCAP_API_SOURCES})
-target_link_libraries(comocap_api_objects PRIVATE comocap_core comocap_warnings)
+target_link_libraries(comocap_api_objects PRIVATE comocap_api_headers comocap_warnings)
 add_library(comocap SHARED $<TARGET_OBJECTS:comocap_api_objects>)
 add_library(comocap::comocap ALIAS comocap)
 target_link_libraries(comocap PRIVATE comocap_core comocap_warnings)
@@ -119,7 +166,7 @@ target_link_options(comocap PRIVATE
 set_property(TARGET comocap APPEND PROPERTY LINK_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/api/exports.map)
 # The API layer's object code is also used in-tree by the tool (static, all symbols).
 add_library(comocap_api_static STATIC $<TARGET_OBJECTS:comocap_api_objects>)
-target_link_libraries(comocap_api_static PUBLIC comocap_core PRIVATE comocap_warnings)
+target_link_libraries(comocap_api_static PUBLIC comocap_api_headers PRIVATE comocap_warnings)
 
 # ---- the renderer (OpenGL 3.3 core; OSMesa off-screen, GLFW window) --------------------------
 # The renderer calls no gl* symbol directly: each context loads its own entry points (OSMesa's
@@ -132,7 +179,8 @@ if(COMOCAP_BUILD_RENDER)
   file(GLOB COMOCAP_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/sdk/src/render/*.cpp)
   if(COMOCAP_RENDER_SOURCES)
     add_library(comocap_render STATIC ${COMOCAP_RENDER_SOURCES})
-    target_link_libraries(comocap_render PUBLIC comocap_core glfw ${CMAKE_DL_LIBS}
+    comocap_layer_include(comocap_render render)
+    target_link_libraries(comocap_render PUBLIC comocap_layer_core comocap_layer_avatar glfw ${CMAKE_DL_LIBS}
                           PRIVATE PkgConfig::STB comocap_warnings)
     target_include_directories(comocap_render SYSTEM PUBLIC ${COMOCAP_GLCOREARB_DIR})
         # Shaders are found at run time (render/shader_dir.cpp): <dir of the module>/<this relative
@@ -219,7 +267,8 @@ if(TARGET comocap_render)
   add_library(comocap::render ALIAS comocap_render_shared)
   set_target_properties(comocap_render_shared PROPERTIES OUTPUT_NAME comocap_render
     VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
-  target_link_libraries(comocap_render_shared PUBLIC comocap PRIVATE comocap_render comocap_warnings)
+  target_link_libraries(comocap_render_shared PUBLIC comocap
+                        PRIVATE comocap_render comocap_api_headers comocap_warnings)
   target_link_options(comocap_render_shared PRIVATE
     -Wl,--version-script=${CMAKE_SOURCE_DIR}/sdk/src/render_api/render_exports.map ${COMOCAP_NO_UNDEFINED})
   set_property(TARGET comocap_render_shared APPEND PROPERTY LINK_DEPENDS
