@@ -2,7 +2,8 @@
 # `make docs`: builds the C API reference with Doxygen into build/docs/api and checks the docs.
 # Fails (exit 1) when Doxygen prints any warning, when a relative link in docs/*.md or README.md
 # points at a file that does not exist, or when the guide's example (docs/examples/*.c) does not
-# compile warning-free as C99 against the built library or does not run successfully.
+# compile warning-free as C99 against the built library or does not run successfully, or when the
+# layer table of docs/architecture.md differs from the CMake targets (scripts/check-architecture.sh).
 # Works on a clean clone: configures and builds the shared library into $BUILD if it is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -70,4 +71,6 @@ for example in docs/examples/*.c; do
   "$DOCS_OUT/examples/$name" || fail "$example failed when run (exit $?)"
   echo "build-docs: $example compiled and ran"
 done
+# 5) The layer table of docs/architecture.md against the CMake targets of $BUILD.
+scripts/check-architecture.sh "$BUILD" || fail "docs/architecture.md is out of step with CMakeLists.txt"
 echo "build-docs: done"
