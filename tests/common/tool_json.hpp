@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -12,10 +14,12 @@
 
 namespace comocap::testing {
 
-// Runs `comocap ARGS --json <temp>/comocap_TAG.json` (expecting exit 0) and parses that file;
-// a discarded value when it is not JSON.
+// Runs `comocap ARGS --json <temp>/comocap_TAG_<pid>.json` (expecting exit 0) and parses that
+// file; a discarded value when it is not JSON. The process id keeps the files of the tests CTest
+// runs in parallel (one process per test) apart.
 inline nlohmann::json run_tool_json(const std::string& args, const std::string& tag) {
-  const std::string out = ::testing::TempDir() + "/comocap_" + tag + ".json";
+  const std::string out =
+      ::testing::TempDir() + "/comocap_" + tag + "_" + std::to_string(static_cast<long>(::getpid())) + ".json";
   const ToolRun r = run_tool(args + " --json " + out);
   EXPECT_EQ(r.code, 0) << r.err;
   std::ifstream in(out);
