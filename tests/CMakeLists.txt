@@ -67,6 +67,14 @@ add_test(NAME version_consistency
           -P ${CMAKE_CURRENT_SOURCE_DIR}/version/check_versions.cmake)
 set_tests_properties(version_consistency PROPERTIES LABELS version)
 
+# The API registry (docs/api-reference.md): every generated file (the plugin table and its checks,
+# the C# native layer, the struct-layout program, the names, the reference lists, registry.json)
+# is what the headers give, and the headers keep the API's rules.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME api_registry_up_to_date
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/api_registry.py --check)
+set_tests_properties(api_registry_up_to_date PROPERTIES LABELS version)
+
 # The layers' boundaries (CMakeLists.txt, docs/architecture.md): a source compiled against the
 # filter layer only finds filter's and core's headers, and fails to build when it includes
 # retarget's (header not found). Object libraries, out of `all`, built by the tests themselves.

@@ -18,7 +18,7 @@ int main(void) {
   comocap_rig rig = NULL;
   comocap_tracker tracker = NULL;
   comocap_scheduler scheduler = NULL;
-  comocap_schedule_request request = COMOCAP_SCHEDULE_REQUEST_INIT;
+  comocap_schedule_info request = COMOCAP_SCHEDULE_INFO_INIT;
   uint32_t ids[4], count = 0, u, k, i;
   double gains[4];
 

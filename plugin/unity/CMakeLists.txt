@@ -12,9 +12,10 @@ file(MAKE_DIRECTORY ${unity_out})
 # -warnaserror: the binding compiles without a warning at level 4.
 add_custom_command(OUTPUT ${unity_out}/Comocap.dll ${unity_out}/Comocap.dll.config
   COMMAND ${COMOCAP_MCS} -nologo -warn:4 -warnaserror+ -target:library -out:${unity_out}/Comocap.dll
-          ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.cs
+          ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.cs ${CMAKE_CURRENT_SOURCE_DIR}/ComocapNative.g.cs
   COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.dll.config ${unity_out}/Comocap.dll.config
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.cs ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.dll.config
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.cs ${CMAKE_CURRENT_SOURCE_DIR}/ComocapNative.g.cs
+          ${CMAKE_CURRENT_SOURCE_DIR}/Comocap.dll.config
   COMMENT "mcs Comocap.dll" VERBATIM)
 add_custom_command(OUTPUT ${unity_out}/BindingTest.exe
   COMMAND ${COMOCAP_MCS} -nologo -warn:4 -warnaserror+ -out:${unity_out}/BindingTest.exe

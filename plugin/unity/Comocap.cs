@@ -22,31 +22,8 @@ using Microsoft.Win32.SafeHandles;
 
 namespace Comocap
 {
-    public enum Result : int
-    {
-        Success = 0, NotReady = 1, EndOfStream = 2,
-        ErrorInvalidArgument = -1, ErrorHandleInvalid = -2, ErrorStructureType = -3,
-        ErrorSizeInsufficient = -4, ErrorOutOfMemory = -5, ErrorRuntimeFailure = -6,
-        ErrorVersionUnsupported = -7, ErrorCallOrder = -8,
-        ErrorNotFinite = -20, ErrorRangeInvalid = -21, ErrorSigmaInvalid = -22, ErrorUnknownId = -23,
-        ErrorSelfPair = -24, ErrorTimeBackwards = -25, ErrorDuplicateId = -26, ErrorNoEnvironment = -27,
-        ErrorEnvironmentPair = -28, ErrorQueueFull = -29, ErrorCovarianceInvalid = -30,
-        ErrorRigInvalid = -31, ErrorConfigInvalid = -32, ErrorNotBodyTransceiver = -33,
-        ErrorFileIo = -40, ErrorParse = -41, ErrorFormatMagic = -42, ErrorFormatVersion = -43,
-        ErrorChecksum = -44, ErrorTruncated = -45, ErrorNetwork = -46, ErrorAddress = -47,
-        ErrorAvatarLoad = -60, ErrorAvatarNoSkin = -61, ErrorBoneUnmapped = -62, ErrorBoneMap = -63,
-        ErrorNotCalibrated = -64, ErrorGlContext = -80, ErrorShader = -81, ErrorImage = -82,
-    }
-
-    public enum StructureType : int
-    {
-        RigUserInfo = 1, RigTransceiverInfo = 2, TrackerConfig = 3, RangeMeasurement = 4,
-        PositionFix = 5, TransceiverState = 6, RelativePosition = 7, StepDiagnostics = 8,
-        UserStatus = 9, SimOptions = 100, SimInfo = 101, SimTruth = 102,
-        PluginInboxConfig = 500, PluginInboxStats = 501,
-    }
-
-    public enum Method : int { Comocap = 0, MsComocap = 1, EnvOnly = 2, Joint = 3 }
+    // The enums (Result, StructureType, Method, ...) and the structs' fields are generated from the
+    // headers into ComocapNative.g.cs (scripts/api_registry.py); this file adds their helpers.
 
     /// <summary>A failed call: its result code and the native object's last-error message.</summary>
     public sealed class ComocapException : Exception
@@ -88,41 +65,8 @@ namespace Comocap
         }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct UserInfo
+    public partial struct TrackerConfig
     {
-        public StructureType Type; public IntPtr Next;
-        public uint UserId;
-        public IntPtr Name; // const char*, set by Rig.AddUser
-    }
-
-    [StructLayout(LayoutKind.Sequential)]
-    public struct TransceiverInfo
-    {
-        public StructureType Type; public IntPtr Next;
-        public uint TransceiverId;
-        public uint UserId;
-        public IntPtr Name; // const char*, set by Rig.AddTransceiver
-        public Double3 Position;
-        public double PositionSigma;
-    }
-
-    /// <summary>comocap_structure: how comocap, ms-comocap and env-only keep their covariance.</summary>
-    public enum Structure : int { Decoupled = 0, Aggregate = 1 }
-
-    [StructLayout(LayoutKind.Sequential)]
-    public struct TrackerConfig
-    {
-        public StructureType Type; public IntPtr Next;
-        public Method Method;
-        public double ProcessNoiseQ, DefaultRangeSigma, GateChi2, SelectionFraction, MaxRange,
-                      TimeTolerance, GroupWindow;
-        public uint MaxPending;
-        public double InitialPositionSigma, InitialVelocitySigma;
-        public Structure Structure;
-        public uint Threads;
-        public uint MaxReferenceUsers;
-
         /// <summary>COMOCAP_TRACKER_CONFIG_INIT.</summary>
         public static TrackerConfig Defaults()
         {
@@ -138,15 +82,8 @@ namespace Comocap
         }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct RangeMeasurement
+    public partial struct RangeMeasurement
     {
-        public StructureType Type; public IntPtr Next;
-        public double Time;
-        public uint FromId, ToId;
-        public double Range, Sigma;
-        public uint Flags;
-
         public RangeMeasurement(double time, uint fromId, uint toId, double range, double sigma)
         {
             Type = StructureType.RangeMeasurement; Next = IntPtr.Zero;
@@ -154,97 +91,45 @@ namespace Comocap
         }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct PositionFix
+    public partial struct TransceiverState
     {
-        public StructureType Type; public IntPtr Next;
-        public double Time;
-        public uint TransceiverId;
-        public Double3 Position;
-        public Double3x3 Covariance;
-    }
-
-    [StructLayout(LayoutKind.Sequential)]
-    public struct TransceiverState
-    {
-        public StructureType Type; public IntPtr Next;
-        public uint TransceiverId, UserId;
-        public int Initialised;
-        public Double3 Position, Velocity;
-        public Double3x3 PositionCovariance;
         public static TransceiverState Init() { TransceiverState s = new TransceiverState(); s.Type = StructureType.TransceiverState; return s; }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct RelativePosition
+    public partial struct RelativePosition
     {
-        public StructureType Type; public IntPtr Next;
-        public Double3 Offset;
-        public Double3x3 Covariance;
         public static RelativePosition Init() { RelativePosition r = new RelativePosition(); r.Type = StructureType.RelativePosition; return r; }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct StepDiagnostics
+    public partial struct StepDiagnostics
     {
-        public StructureType Type; public IntPtr Next;
-        public ulong Offered, Used, Gated, Deselected, Deferred, RefusedInvalid;
-        public double NisMean;
-        public ulong TotalUsed, TotalGated;
         public static StepDiagnostics Init() { StepDiagnostics d = new StepDiagnostics(); d.Type = StructureType.StepDiagnostics; return d; }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct UserStatus
+    public partial struct UserStatus
     {
-        public StructureType Type; public IntPtr Next;
-        public uint UserId, Flags;
-        public Double3 UnobservableAxis;
-        public double WeakestModeSigma, NisMean;
         public static UserStatus Init() { UserStatus s = new UserStatus(); s.Type = StructureType.UserStatus; return s; }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct InboxConfig
+    public partial struct InboxConfig
     {
-        public StructureType Type; public IntPtr Next;
-        public uint Capacity;
         public static InboxConfig Defaults() { InboxConfig c = new InboxConfig(); c.Type = StructureType.PluginInboxConfig; c.Capacity = 8192u; return c; }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct InboxStats
+    public partial struct InboxStats
     {
-        public StructureType Type; public IntPtr Next;
-        public ulong Pushed, Dropped, DroppedBatches, Delivered, Refused;
-        public Result LastRefusal;
-        public uint Queued, Capacity, HighWater;
         public static InboxStats Init() { InboxStats s = new InboxStats(); s.Type = StructureType.PluginInboxStats; return s; }
     }
 
-    // ---- the structs of comocap_sim.h (table 1.1) ---------------------------------------------
+    // ---- the structs of comocap_sim.h ---------------------------------------------------------
 
-    /// <summary>comocap_sim_timing.</summary>
-    public enum SimTiming : int { AllPairs = 0, Broadcast = 1 }
-
-    [StructLayout(LayoutKind.Sequential)]
-    public struct SimOptions
+    public partial struct SimConfig
     {
-        public StructureType Type; public IntPtr Next;
-        public IntPtr Layout;        // const char*, set by Scenario.CreateBvh / CreateCsv
-        public IntPtr PlacementPath; // const char*, set by Scenario.CreateBvh
-        public double RateHz, NoiseSigma;
-        public ulong Seed;
-        public double ContactDistance;
-        public SimTiming Timing;
-        public double SpeedOfSound, NlosProbability, NlosMeanExcess, DropoutProbability;
-        public int PaperOcclusion, BodyOcclusion, Headset;
-
-        /// <summary>COMOCAP_SIM_OPTIONS_INIT.</summary>
-        public static SimOptions Defaults()
+        /// <summary>COMOCAP_SIM_CONFIG_INIT.</summary>
+        public static SimConfig Defaults()
         {
-            SimOptions o = new SimOptions();
-            o.Type = StructureType.SimOptions;
+            SimConfig o = new SimConfig();
+            o.Type = StructureType.SimConfig;
             o.RateHz = 120.0; o.NoiseSigma = 0.002; o.Seed = 1u; o.ContactDistance = 0.12;
             o.Timing = SimTiming.AllPairs; o.SpeedOfSound = 343.0; o.NlosProbability = 0.0;
             o.NlosMeanExcess = 0.1; o.DropoutProbability = 0.0;
@@ -252,51 +137,17 @@ namespace Comocap
         }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct SimInfo
+    public partial struct SimInfo
     {
-        public StructureType Type; public IntPtr Next;
-        public uint Users, BodyTransceivers, EnvironmentTransceivers, Cycles;
-        public double RateHz, Duration, AlignmentShift;
-        public Double3 ApproachAxis;
         public static SimInfo Init() { SimInfo i = new SimInfo(); i.Type = StructureType.SimInfo; return i; }
     }
 
-    [StructLayout(LayoutKind.Sequential)]
-    public struct SimTruth
+    public partial struct SimTruth
     {
-        public StructureType Type; public IntPtr Next;
-        public uint TransceiverId, UserId;
-        public Double3 Position;
         public static SimTruth Init() { SimTruth t = new SimTruth(); t.Type = StructureType.SimTruth; return t; }
     }
 
     // ---- the table --------------------------------------------------------------------------
-
-    /// <summary>comocap_plugin_api 1.0: two header words, then 31 function pointers in order.</summary>
-    [StructLayout(LayoutKind.Sequential)]
-    internal struct NativeTable
-    {
-        public uint StructSize, Version;
-        public IntPtr GetVersion, GetVersionString, ResultToString;
-        public IntPtr RigCreate, RigDestroy, RigAddUser, RigAddTransceiver, RigLoadJson, RigGetCounts, RigLastError;
-        public IntPtr MethodName, MethodFromName;
-        public IntPtr TrackerCreate, TrackerDestroy, TrackerLastError, TrackerPushRanges, TrackerPushFix,
-                      TrackerSetInitialState, TrackerAdvance, TrackerTime, TrackerGetState, TrackerGetStates,
-                      TrackerGetRelative, TrackerGetDiagnostics, TrackerGetUserStatus;
-        public IntPtr InboxCreate, InboxDestroy, InboxPushRanges, InboxDrain, InboxGetStats, InboxLastError;
-    }
-
-    /// <summary>The 1.1 group (comocap_sim.h), right after the 1.0 table; read only when the
-    /// negotiated table covers it, so a 1.0 plugin still loads (without the simulator).</summary>
-    [StructLayout(LayoutKind.Sequential)]
-    internal struct NativeSimGroup
-    {
-        public IntPtr SimScenarioCreateBvh, SimScenarioCreateCsv, SimScenarioDestroy, SimScenarioLastError,
-                      SimScenarioGetInfo, SimScenarioCreateRig, SimScenarioStep, SimScenarioReset,
-                      SimScenarioGetRanges, SimScenarioGetFixes, SimScenarioGetTruth, SimScenarioGetJoints,
-                      SimScenarioJointName;
-    }
 
     internal static class Fn
     {
@@ -330,8 +181,8 @@ namespace Comocap
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxGetStats(InboxHandle inbox, ref InboxStats stats);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr InboxLastError(InboxHandle inbox);
         // 1.1: comocap_sim.h
-        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateBvh([MarshalAs(UnmanagedType.LPStr)] string bvhA, [MarshalAs(UnmanagedType.LPStr)] string bvhB, ref SimOptions options, out IntPtr scenario, [Out] byte[] errorMessage, UIntPtr errorCapacity);
-        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateCsv([MarshalAs(UnmanagedType.LPStr)] string csvPath, ref SimOptions options, out IntPtr scenario, [Out] byte[] errorMessage, UIntPtr errorCapacity);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateBvh([MarshalAs(UnmanagedType.LPStr)] string bvhA, [MarshalAs(UnmanagedType.LPStr)] string bvhB, ref SimConfig options, out IntPtr scenario);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateCsv([MarshalAs(UnmanagedType.LPStr)] string csvPath, ref SimConfig options, out IntPtr scenario);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate IntPtr SimLastError(SimScenarioHandle scenario);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimGetInfo(SimScenarioHandle scenario, ref SimInfo info);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result SimCreateRig(SimScenarioHandle scenario, out IntPtr rig);
@@ -348,7 +199,7 @@ namespace Comocap
     public static class Plugin
     {
         /// <summary>The table version this binding is written against (COMOCAP_PLUGIN_API_VERSION).</summary>
-        public static readonly uint ApiVersion = MakeVersion(1, 1, 0);
+        public static readonly uint ApiVersion = MakeVersion(TableVersion.Major, TableVersion.Minor, 0);
         /// <summary>The name for DllImport: libcomocap_plugin.so, comocap_plugin.dll, libcomocap_plugin.dylib.</summary>
         public const string LibraryName = "comocap_plugin";
 
@@ -407,6 +258,10 @@ namespace Comocap
         internal static Fn.SimGetTruth simGetTruth;
         internal static Fn.SimGetJoints simGetJoints;
         internal static Fn.SimJointName simJointName;
+        internal static Fn.GetString threadLastError;
+
+        /// <summary>comocap_thread_last_error: the details of this thread's latest failed create.</summary>
+        public static string ThreadLastError { get { Load(); return Marshal.PtrToStringAnsi(threadLastError()); } }
 
         /// <summary>Whether the plugin's table has the simulator (1.1, comocap_sim.h).</summary>
         public static bool HasSimulator { get { Load(); return simCreateBvh != null; } }
@@ -434,7 +289,7 @@ namespace Comocap
                 if (r < 0) throw new ComocapException(r, "the plugin refused table version " +
                     VersionMajor(ApiVersion) + "." + VersionMinor(ApiVersion));
                 NativeTable t = (NativeTable)Marshal.PtrToStructure(tablePtr, typeof(NativeTable));
-                // 1.0 is the minimum; later groups are bound when the negotiated table covers them.
+                // The whole 2.0 table is the minimum (minor 0 of the major this binding is generated for).
                 if (t.StructSize < Marshal.SizeOf(typeof(NativeTable)))
                     throw new ComocapException(Result.ErrorVersionUnsupported,
                         "the plugin's table has " + t.StructSize + " bytes, the binding needs " + Marshal.SizeOf(typeof(NativeTable)));
@@ -471,25 +326,20 @@ namespace Comocap
                 inboxDrain = Bind<Fn.InboxDrain>(t.InboxDrain);
                 inboxGetStats = Bind<Fn.InboxGetStats>(t.InboxGetStats);
                 inboxLastError = Bind<Fn.InboxLastError>(t.InboxLastError);
-                int simEnd = Marshal.SizeOf(typeof(NativeTable)) + Marshal.SizeOf(typeof(NativeSimGroup));
-                if (t.StructSize >= simEnd)
-                {
-                    NativeSimGroup g = (NativeSimGroup)Marshal.PtrToStructure(
-                        new IntPtr(tablePtr.ToInt64() + Marshal.SizeOf(typeof(NativeTable))), typeof(NativeSimGroup));
-                    simCreateCsv = Bind<Fn.SimCreateCsv>(g.SimScenarioCreateCsv);
-                    simDestroy = Bind<Fn.Destroy>(g.SimScenarioDestroy);
-                    simLastError = Bind<Fn.SimLastError>(g.SimScenarioLastError);
-                    simGetInfo = Bind<Fn.SimGetInfo>(g.SimScenarioGetInfo);
-                    simCreateRig = Bind<Fn.SimCreateRig>(g.SimScenarioCreateRig);
-                    simStep = Bind<Fn.SimStep>(g.SimScenarioStep);
-                    simReset = Bind<Fn.SimReset>(g.SimScenarioReset);
-                    simGetRanges = Bind<Fn.SimGetRanges>(g.SimScenarioGetRanges);
-                    simGetFixes = Bind<Fn.SimGetFixes>(g.SimScenarioGetFixes);
-                    simGetTruth = Bind<Fn.SimGetTruth>(g.SimScenarioGetTruth);
-                    simGetJoints = Bind<Fn.SimGetJoints>(g.SimScenarioGetJoints);
-                    simJointName = Bind<Fn.SimJointName>(g.SimScenarioJointName);
-                    simCreateBvh = Bind<Fn.SimCreateBvh>(g.SimScenarioCreateBvh); // last: HasSimulator
-                }
+                simCreateCsv = Bind<Fn.SimCreateCsv>(t.SimScenarioCreateCsv);
+                simDestroy = Bind<Fn.Destroy>(t.SimScenarioDestroy);
+                simLastError = Bind<Fn.SimLastError>(t.SimScenarioLastError);
+                simGetInfo = Bind<Fn.SimGetInfo>(t.SimScenarioGetInfo);
+                simCreateRig = Bind<Fn.SimCreateRig>(t.SimScenarioCreateRig);
+                simStep = Bind<Fn.SimStep>(t.SimScenarioStep);
+                simReset = Bind<Fn.SimReset>(t.SimScenarioReset);
+                simGetRanges = Bind<Fn.SimGetRanges>(t.SimScenarioGetRanges);
+                simGetFixes = Bind<Fn.SimGetFixes>(t.SimScenarioGetFixes);
+                simGetTruth = Bind<Fn.SimGetTruth>(t.SimScenarioGetTruth);
+                simGetJoints = Bind<Fn.SimGetJoints>(t.SimScenarioGetJoints);
+                simJointName = Bind<Fn.SimJointName>(t.SimScenarioJointName);
+                simCreateBvh = Bind<Fn.SimCreateBvh>(t.SimScenarioCreateBvh); // last: HasSimulator
+                threadLastError = Bind<Fn.GetString>(t.ThreadLastError);
                 loaded = true;
             }
         }
@@ -772,8 +622,6 @@ namespace Comocap
     public sealed class Scenario : IDisposable
     {
         internal readonly SimScenarioHandle Handle;
-        private const int MessageCapacity = 1024;
-
         private Scenario(IntPtr h) { Handle = new SimScenarioHandle(h); }
 
         private static void RequireSimulator()
@@ -781,18 +629,12 @@ namespace Comocap
             if (!Plugin.HasSimulator)
                 throw new ComocapException(Result.ErrorVersionUnsupported, "the plugin's table " +
                     Plugin.VersionMajor(Plugin.NegotiatedVersion) + "." + Plugin.VersionMinor(Plugin.NegotiatedVersion) +
-                    " has no simulator (needs 1.1)");
-        }
-
-        private static string Message(byte[] buffer)
-        {
-            int n = Array.IndexOf(buffer, (byte)0);
-            return System.Text.Encoding.UTF8.GetString(buffer, 0, n < 0 ? buffer.Length : n);
+                    " has no simulator");
         }
 
         /// <summary>Two BVH files (person A and B). layout: "paper2", "room4", "room8", a JSON file,
         /// or null for room4; placementPath: a JSON placement or null for the built-in 13.</summary>
-        public static Scenario CreateBvh(string bvhA, string bvhB, SimOptions options, string layout, string placementPath)
+        public static Scenario CreateBvh(string bvhA, string bvhB, SimConfig options, string layout, string placementPath)
         {
             RequireSimulator();
             IntPtr layoutText = layout == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(layout);
@@ -801,10 +643,9 @@ namespace Comocap
             {
                 options.Layout = layoutText;
                 options.PlacementPath = placementText;
-                byte[] message = new byte[MessageCapacity];
                 IntPtr h;
-                Result r = Plugin.simCreateBvh(bvhA, bvhB, ref options, out h, message, new UIntPtr((uint)message.Length));
-                if (r < 0) throw new ComocapException(r, Message(message));
+                Result r = Plugin.simCreateBvh(bvhA, bvhB, ref options, out h);
+                if (r < 0) throw new ComocapException(r, Plugin.ThreadLastError);
                 return new Scenario(h);
             }
             finally
@@ -815,7 +656,7 @@ namespace Comocap
         }
 
         /// <summary>A CSV "time_s,user,transceiver,x,y,z" (docs/simulator.md).</summary>
-        public static Scenario CreateCsv(string csvPath, SimOptions options, string layout)
+        public static Scenario CreateCsv(string csvPath, SimConfig options, string layout)
         {
             RequireSimulator();
             IntPtr layoutText = layout == null ? IntPtr.Zero : Marshal.StringToHGlobalAnsi(layout);
@@ -823,10 +664,9 @@ namespace Comocap
             {
                 options.Layout = layoutText;
                 options.PlacementPath = IntPtr.Zero;
-                byte[] message = new byte[MessageCapacity];
                 IntPtr h;
-                Result r = Plugin.simCreateCsv(csvPath, ref options, out h, message, new UIntPtr((uint)message.Length));
-                if (r < 0) throw new ComocapException(r, Message(message));
+                Result r = Plugin.simCreateCsv(csvPath, ref options, out h);
+                if (r < 0) throw new ComocapException(r, Plugin.ThreadLastError);
                 return new Scenario(h);
             }
             finally { if (layoutText != IntPtr.Zero) Marshal.FreeHGlobal(layoutText); }

@@ -151,7 +151,7 @@ static void set_view(int view, const double* wrists_mid, const double* approach,
 /* Draws one pipeline's avatars and copies the frame into dst (stride: its row length in pixels). */
 static int draw_into(comocap_renderer renderer, const pipeline* p, uint32_t avatar_total, int view, const double* focus,
                      const double* approach, uint8_t* frame, uint32_t frame_bytes, uint8_t* dst, int w, int h, int stride) {
-  uint8_t visible[8] = {0};
+  comocap_bool32 visible[8] = {0};
   comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
   uint32_t n = 0;
   int u, y;
@@ -195,12 +195,12 @@ int main(int argc, char** argv) {
   comocap_method method = COMOCAP_METHOD_COMOCAP;
   int view = 0;
   const char* out = "out/handshake";
-  char err[1024], path[4096];
-  comocap_sim_options so = COMOCAP_SIM_OPTIONS_INIT;
+  char path[4096];
+  comocap_sim_config so = COMOCAP_SIM_CONFIG_INIT;
   comocap_sim_scenario scenario = NULL;
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   comocap_renderer renderer = NULL;
-  comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+  comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
   pipeline pipes[3];
   int n_pipes, n_draw, shown = 0, wrist_a, wrist_b, drawn = 0, per_user;
   static comocap_range_measurement ranges[MAX_RANGES];
@@ -216,8 +216,8 @@ int main(int argc, char** argv) {
   /* 1. The simulated room: the CMU pair, right wrists aligned to 0.12 m, room4 anchors, 2 mm noise, 120 Hz. */
   so.layout = "room4", so.rate_hz = 120.0, so.noise_sigma = 0.002, so.contact_distance = 0.12;
   if (comocap_sim_scenario_create_bvh(SAMPLE_DATA_DIR "/mocap/cmu/18_01.bvh", SAMPLE_DATA_DIR "/mocap/cmu/19_01.bvh", &so,
-                                      &scenario, err, sizeof(err)) != COMOCAP_SUCCESS)
-    return fail("scenario", err);
+                                      &scenario) != COMOCAP_SUCCESS)
+    return fail("scenario", comocap_thread_last_error());
   comocap_sim_scenario_get_info(scenario, &info);
   if (last < 0 || last >= (int)info.cycles) last = (int)info.cycles - 1;
   if (first > last) return fprintf(stderr, "handshake: --frames starts after the last cycle %u\n", info.cycles - 1), 2;
@@ -242,7 +242,7 @@ int main(int argc, char** argv) {
   /* 3. The renderer, off-screen (or a window), with every pipeline's avatars. */
   ci.target = window ? COMOCAP_RENDER_WINDOW : COMOCAP_RENDER_OFFSCREEN;
   ci.width = w, ci.height = h, ci.title = "comocap handshake";
-  if (comocap_renderer_create(&ci, &renderer, err, sizeof(err)) != COMOCAP_SUCCESS) return fail("renderer", err);
+  if (comocap_renderer_create(&ci, &renderer) != COMOCAP_SUCCESS) return fail("renderer", comocap_thread_last_error());
   for (f = 0; f < n_pipes; ++f)
     for (u = 0; u < USERS; ++u) {
       comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
@@ -266,9 +266,9 @@ int main(int argc, char** argv) {
   for (f = 0; f <= last;) {
     int p, show = f >= first && (f - first) % every == 0;
     if (window) {
-      int32_t keys[16];
+      int32_t keys[256]; /* the renderer queues at most 256 keys: one call takes them all */
       uint32_t nk = 0, k;
-      comocap_renderer_poll_keys(renderer, 16, &nk, keys);
+      if (comocap_renderer_poll_keys(renderer, 256, &nk, keys) != COMOCAP_SUCCESS) nk = 0;
       for (k = 0; k < nk; ++k) {
         if (keys[k] == 32) paused = !paused;
         if (keys[k] == 'C') view = (view + 1) % VIEWS;
@@ -301,7 +301,7 @@ int main(int argc, char** argv) {
         comocap_renderer_present(renderer); /* shows the last frame drawn (the right half side by side) */
       } else {
         snprintf(path, sizeof(path), "%s/frame_%05d.png", out, f);
-        if (comocap_render_write_png(path, w * n_draw, h, composed, err, sizeof(err)) != COMOCAP_SUCCESS) return fail("png", err);
+        if (comocap_render_write_png(path, w * n_draw, h, composed) != COMOCAP_SUCCESS) return fail("png", comocap_thread_last_error());
         /* Contact sheet: a 4x4 grid of frames shrunk 4x, spread evenly over A:B (each cell keeps
          * the last frame of its sixteenth of the range). */
         {
@@ -321,7 +321,7 @@ int main(int argc, char** argv) {
   /* 5. The contact sheet and the summary. */
   if (!window) {
     snprintf(path, sizeof(path), "%s/contact_sheet.png", out);
-    if (comocap_render_write_png(path, w * n_draw, h, sheet, err, sizeof(err)) != COMOCAP_SUCCESS) return fail("png", err);
+    if (comocap_render_write_png(path, w * n_draw, h, sheet) != COMOCAP_SUCCESS) return fail("png", comocap_thread_last_error());
   }
   snprintf(path, sizeof(path), "%s/summary.txt", out);
   summary = fopen(path, "w");

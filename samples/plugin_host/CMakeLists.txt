@@ -48,8 +48,8 @@ if(COMOCAP_BUILD_TESTS)
   # A host asking for a table major the plugin does not have is refused, and says so.
   add_test(NAME plugin_host_refused_major
     COMMAND ${CMAKE_COMMAND}
-            "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--api-version;2.0"
-            -DEXIT=1 "-DPATTERN=refused table version 2.0 .result -7, COMOCAP_ERROR_VERSION_UNSUPPORTED" -P ${expect})
+            "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--api-version;1.4"
+            -DEXIT=1 "-DPATTERN=refused table version 1.4 .result -7, COMOCAP_ERROR_VERSION_UNSUPPORTED" -P ${expect})
   add_test(NAME plugin_host_bad_scene
     COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:plugin_host>;--scene;dance" -DEXIT=2
             "-DPATTERN=--scene wants synthetic or handshake" -P ${expect})
@@ -57,12 +57,7 @@ if(COMOCAP_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND}
             "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--scene;handshake;--bvh-a;${out}/no-such.bvh;--bvh-b;${cmu}/19_01.bvh"
             -DEXIT=1 "-DPATTERN=sim_scenario_create_bvh failed: COMOCAP_ERROR_FILE_IO.*no-such.bvh" -P ${expect})
-  # A host that negotiated 1.0 sees no simulator: it says so instead of calling past the table.
-  add_test(NAME plugin_host_handshake_needs_1_1
-    COMMAND ${CMAKE_COMMAND}
-            "-DCOMMAND=$<TARGET_FILE:plugin_host>;--plugin;$<TARGET_FILE:comocap_plugin>;--api-version;1.0;--scene;handshake"
-            -DEXIT=1 "-DPATTERN=needs table 1.1 .the simulator.; the plugin gave 1.0" -P ${expect})
   set_tests_properties(plugin_host_bad_option plugin_host_bad_method plugin_host_missing_plugin plugin_host_refused_major
-    plugin_host_bad_scene plugin_host_handshake_missing_bvh plugin_host_handshake_needs_1_1
+    plugin_host_bad_scene plugin_host_handshake_missing_bvh
     PROPERTIES LABELS "plugin;sample")
 endif()

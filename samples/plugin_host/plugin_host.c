@@ -4,7 +4,7 @@
  *   3. build a two-person rig and a tracker, and track a scene through the table only:
  *      --scene synthetic (default): two walkers with noise made here (scene.h);
  *      --scene handshake: the CMU handshake pair (two BVH files) run through the simulator of
- *      table 1.1 (comocap_sim.h), which gives the rig, each cycle's ranges and the ground truth;
+ *      the table's comocap_sim.h group, which gives the rig, each cycle's ranges and the ground truth;
  *   4. with --feed inbox (synthetic scene), a "network" thread pushes each frame's ranges into the
  *      tracker's inbox while the main thread polls once a frame: drain, advance, read.
  * It prints the tracking errors and can write the final estimates to a file (--out) that the C#
@@ -65,8 +65,8 @@ static void* load_plugin(const char* path, uint32_t requested_version) {
     dlclose(library);
     return NULL;
   }
-  if (api->struct_size < COMOCAP_PLUGIN_API_SIZE_1_0) {
-    fprintf(stderr, "plugin_host: %s returned a %u-byte table, smaller than 1.0's\n", path,
+  if (api->struct_size < COMOCAP_PLUGIN_API_SIZE_2_0) {
+    fprintf(stderr, "plugin_host: %s returned a %u-byte table, smaller than 2.0's\n", path,
             api->struct_size);
     dlclose(library);
     return NULL;
@@ -303,7 +303,7 @@ static int track_inbox(comocap_tracker tracker, int frames, errors* acc) {
 }
 
 
-/* ---- the handshake scene: the simulator of table 1.1 ---------------------------------------- */
+/* ---- the handshake scene: the simulator of the table ---------------------------------------- */
 
 /* Ids of the simulator (comocap_sim.h): user u wears (u + 1) * 100 + k; the built-in placement
  * puts the right wrist at k = 8. */
@@ -374,7 +374,7 @@ static int reserve(void** buf, uint32_t* capacity, uint32_t count, size_t size) 
 /* Creates the scenario, the tracker on its rig, and tracks up to frames cycles. */
 static int track_handshake(const handshake_options* options, comocap_method method, int* frames,
                            comocap_tracker* out_tracker, errors* acc) {
-  comocap_sim_options sim = COMOCAP_SIM_OPTIONS_INIT;
+  comocap_sim_config sim = COMOCAP_SIM_CONFIG_INIT;
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   comocap_tracker_config config = COMOCAP_TRACKER_CONFIG_INIT;
   comocap_sim_scenario scenario = NULL;
@@ -383,17 +383,16 @@ static int track_handshake(const handshake_options* options, comocap_method meth
   comocap_position_fix* fixes = NULL;
   comocap_sim_truth* truth = NULL;
   uint32_t range_capacity = 0, fix_capacity = 0, truth_capacity = 0, count, i;
-  char message[1024] = "";
   comocap_result r;
   int f, status = 1;
   if (!COMOCAP_PLUGIN_API_HAS(api, sim_scenario_create_bvh)) {
-    fprintf(stderr, "plugin_host: the handshake scene needs table 1.1 (the simulator); the plugin gave %u.%u\n",
+    fprintf(stderr, "plugin_host: the handshake scene needs the simulator group of the table; the plugin gave %u.%u\n",
             COMOCAP_VERSION_MAJOR(api->version), COMOCAP_VERSION_MINOR(api->version));
     return 1;
   }
   sim.layout = options->layout;
-  r = api->sim_scenario_create_bvh(options->bvh_a, options->bvh_b, &sim, &scenario, message, sizeof message);
-  if (failed(r, "sim_scenario_create_bvh", message)) return 1;
+  r = api->sim_scenario_create_bvh(options->bvh_a, options->bvh_b, &sim, &scenario);
+  if (failed(r, "sim_scenario_create_bvh", api->thread_last_error())) return 1;
   if (sim_failed(api->sim_scenario_get_info(scenario, &info), "sim_scenario_get_info", scenario) ||
       sim_failed(api->sim_scenario_create_rig(scenario, &rig), "sim_scenario_create_rig", scenario)) {
     goto done;

@@ -104,9 +104,8 @@ struct Handshake {
   comocap_tracker tracker = nullptr;
   comocap_retarget retarget = nullptr;
   Handshake() {
-    char error[512] = {0};
     const std::string a = kMocap + "18_01.bvh", b = kMocap + "19_01.bvh";
-    EXPECT_EQ(comocap_sim_scenario_create_bvh(a.c_str(), b.c_str(), nullptr, &sim, error, sizeof error), COMOCAP_SUCCESS) << error;
+    EXPECT_EQ(comocap_sim_scenario_create_bvh(a.c_str(), b.c_str(), nullptr, &sim), COMOCAP_SUCCESS) << comocap_thread_last_error();
     EXPECT_EQ(comocap_sim_scenario_create_rig(sim, &rig), COMOCAP_SUCCESS);
     comocap_tracker_config config = COMOCAP_TRACKER_CONFIG_INIT;
     EXPECT_EQ(comocap_tracker_create(rig, &config, &tracker), COMOCAP_SUCCESS) << comocap_rig_last_error(rig);
@@ -165,7 +164,8 @@ TEST(AvatarApi, HandshakeFromRangesToPosedAvatars) {
   EXPECT_EQ(comocap_retarget_set_site(h.retarget, 101, &site), COMOCAP_ERROR_CALL_ORDER);  // user 1 is bound
   EXPECT_EQ(comocap_retarget_set_site(h.retarget, 1000, &site), COMOCAP_ERROR_NOT_BODY_TRANSCEIVER);
   double joints[COMOCAP_BONE_COUNT * 3];
-  EXPECT_EQ(comocap_retarget_get_joint_positions(h.retarget, 1, joints), COMOCAP_ERROR_NOT_CALIBRATED);
+  uint32_t joint_count = 0;
+  EXPECT_EQ(comocap_retarget_get_joint_positions(h.retarget, 1, COMOCAP_BONE_COUNT, &joint_count, joints), COMOCAP_ERROR_NOT_CALIBRATED);
 
   double t = 0, hand_err_sum = 0, contact_err_sum = 0;
   int not_ready = 0, posed = 0, contact_frames = 0;
@@ -181,8 +181,13 @@ TEST(AvatarApi, HandshakeFromRangesToPosedAvatars) {
     // The solved right wrist against the simulator's true skeleton.
     double pos[2][COMOCAP_BONE_COUNT * 3];
     for (uint32_t user = 1; user <= 2; ++user) {
-      ASSERT_EQ(comocap_retarget_get_joint_positions(h.retarget, user, pos[user - 1]), COMOCAP_SUCCESS);
       uint32_t n = 0;
+      ASSERT_EQ(comocap_retarget_get_joint_positions(h.retarget, user, 0, &n, nullptr), COMOCAP_SUCCESS);
+      ASSERT_EQ(n, static_cast<uint32_t>(COMOCAP_BONE_COUNT));  // the two-call idiom: the count first
+      ASSERT_EQ(comocap_retarget_get_joint_positions(h.retarget, user, n - 1, &n, pos[user - 1]),
+                COMOCAP_ERROR_SIZE_INSUFFICIENT);
+      ASSERT_EQ(comocap_retarget_get_joint_positions(h.retarget, user, n, &n, pos[user - 1]), COMOCAP_SUCCESS);
+      n = 0;
       comocap_sim_scenario_get_joints(h.sim, user, 0, &n, nullptr);
       std::vector<double> truth(3 * n);
       ASSERT_EQ(comocap_sim_scenario_get_joints(h.sim, user, n, &n, truth.data()), COMOCAP_SUCCESS);
@@ -238,7 +243,7 @@ TEST(AvatarApi, RetargetBadArguments) {
   c.release_distance = 0.1;  // below the contact distance
   EXPECT_EQ(comocap_retarget_create(h.tracker, &c, &r), COMOCAP_ERROR_CONFIG_INVALID);
   EXPECT_EQ(r, nullptr);
-  EXPECT_NE(std::string(comocap_tracker_last_error(h.tracker)).find("release_distance"), std::string::npos);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("release_distance"), std::string::npos);
   c = COMOCAP_RETARGET_CONFIG_INIT;
   c.type = COMOCAP_TYPE_TRACKER_CONFIG;
   EXPECT_EQ(comocap_retarget_create(h.tracker, &c, &r), COMOCAP_ERROR_STRUCTURE_TYPE);

@@ -115,12 +115,12 @@ struct Env {
     ASSERT_EQ(comocap_scheduler_create(tracker, &scheduler), COMOCAP_SUCCESS);
     out[kScheduler] = bits(scheduler);
     comocap_source source = nullptr;
-    ASSERT_EQ(comocap_source_create("push:", nullptr, &source), COMOCAP_SUCCESS) << comocap_io_last_create_error();
+    ASSERT_EQ(comocap_source_create("push:", nullptr, &source), COMOCAP_SUCCESS) << comocap_thread_last_error();
     out[kSource] = bits(source);
     comocap_recorder recorder = nullptr;
     const std::string rec = dir + "/" + tag + ".rec";
     ASSERT_EQ(comocap_recorder_create(rec.c_str(), rig, nullptr, &recorder), COMOCAP_SUCCESS)
-        << comocap_io_last_create_error();
+        << comocap_thread_last_error();
     out[kRecorder] = bits(recorder);
     comocap_avatar avatar = nullptr;
     ASSERT_EQ(comocap_avatar_create(&avatar), COMOCAP_SUCCESS);
@@ -134,14 +134,13 @@ struct Env {
                           "0.5,alice,head,0,1.7,0.1\n0.5,alice,hand,0.3,1.0,0.1\n"
                           "1.0,alice,head,0,1.7,0.2\n1.0,alice,hand,0.3,1.0,0.2\n";
     comocap_sim_scenario scenario = nullptr;
-    char err[256] = {0};
-    ASSERT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &scenario, err, sizeof err), COMOCAP_SUCCESS) << err;
+    ASSERT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &scenario), COMOCAP_SUCCESS) << comocap_thread_last_error();
     out[kScenario] = bits(scenario);
 #ifdef COMOCAP_TEST_RENDER
     comocap_renderer renderer = nullptr;
-    comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+    comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
     ci.width = 16, ci.height = 16;
-    if (comocap_renderer_create(&ci, &renderer, err, sizeof err) == COMOCAP_SUCCESS) out[kRenderer] = bits(renderer);
+    if (comocap_renderer_create(&ci, &renderer) == COMOCAP_SUCCESS) out[kRenderer] = bits(renderer);
 #endif
   }
 
@@ -183,7 +182,7 @@ struct Env {
       case kAvatar: return comocap_avatar_get_skin_count(as<comocap_avatar>(h), &n) != COMOCAP_ERROR_HANDLE_INVALID;
       case kRetarget: {
         double xyz[COMOCAP_BONE_COUNT * 3];
-        return comocap_retarget_get_joint_positions(as<comocap_retarget>(h), 1, xyz) != COMOCAP_ERROR_HANDLE_INVALID;
+        return comocap_retarget_get_joint_positions(as<comocap_retarget>(h), 1, COMOCAP_BONE_COUNT, &n, xyz) != COMOCAP_ERROR_HANDLE_INVALID;
       }
       case kScenario: {
         comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
@@ -369,7 +368,8 @@ std::vector<Call> calls() {
   R("comocap_retarget_update", 0, kRetarget, [](E, uintptr_t h) { return got(comocap_retarget_update(as<comocap_retarget>(h))); });
   R("comocap_retarget_get_joint_positions", 0, kRetarget, [](E, uintptr_t h) {
     double xyz[COMOCAP_BONE_COUNT * 3];
-    return got(comocap_retarget_get_joint_positions(as<comocap_retarget>(h), 1, xyz));
+    uint32_t n = 0;
+    return got(comocap_retarget_get_joint_positions(as<comocap_retarget>(h), 1, COMOCAP_BONE_COUNT, &n, xyz));
   });
 
   // ---- comocap_io.h
@@ -396,7 +396,7 @@ std::vector<Call> calls() {
     return got(comocap_source_finish(as<comocap_source>(h), &n));
   });
   R("comocap_source_wait", 0, kSource, [](E, uintptr_t h) {
-    int32_t ready = 1;
+    comocap_bool32 ready = COMOCAP_TRUE;
     return got(comocap_source_wait(as<comocap_source>(h), 0.0, &ready));
   });
   R("comocap_source_push_datagram", 0, kSource, [](E, uintptr_t h) {
@@ -429,7 +429,7 @@ std::vector<Call> calls() {
                  comocap_recorder_destroy(r);
                  return got(res);
                },
-               [](E) { return comocap_io_last_create_error(); }});
+               [](E) { return comocap_thread_last_error(); }});
   D("comocap_recorder_destroy", kRecorder, [](uintptr_t h) { comocap_recorder_destroy(as<comocap_recorder>(h)); });
   M("comocap_recorder_last_error", kRecorder, [](uintptr_t h) { return comocap_recorder_last_error(as<comocap_recorder>(h)); });
   R("comocap_recorder_write_ranges", 0, kRecorder, [](E, uintptr_t h) {

@@ -113,7 +113,7 @@ TEST(IoApi, NullHandlesAndBadArgumentsAreRefused) {
   comocap_source s = nullptr;
   EXPECT_EQ(comocap_source_create(nullptr, nullptr, &s), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(comocap_source_create("gopher://x", nullptr, &s), COMOCAP_ERROR_ADDRESS);
-  EXPECT_NE(std::string(comocap_io_last_create_error()).find("gopher://x"), std::string::npos);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("gopher://x"), std::string::npos);
   EXPECT_EQ(s, nullptr);
   comocap_source_config cfg = COMOCAP_SOURCE_CONFIG_INIT;
   cfg.type = COMOCAP_TYPE_TRACKER_CONFIG;
@@ -224,7 +224,7 @@ TEST(IoApi, RecordThenReplayGivesIdenticalEstimates) {
   for (int run = 0; run < 2; ++run) {
     comocap_source replay = nullptr;
     ASSERT_EQ(comocap_source_create(("file://" + path).c_str(), nullptr, &replay), COMOCAP_SUCCESS)
-        << comocap_io_last_create_error();
+        << comocap_thread_last_error();
     comocap_rig rig = nullptr;
     comocap_rig_create(&rig);
     ASSERT_EQ(comocap_source_get_rig(replay, rig), COMOCAP_SUCCESS);
@@ -253,7 +253,7 @@ TEST(IoApi, UdpSourceOnLoopbackFeedsTheTracker) {
   cfg.senders = scene.body.data();
   cfg.sender_count = static_cast<uint32_t>(scene.body.size());
   comocap_source s = nullptr;
-  ASSERT_EQ(comocap_source_create("udp://127.0.0.1:0", &cfg, &s), COMOCAP_SUCCESS) << comocap_io_last_create_error();
+  ASSERT_EQ(comocap_source_create("udp://127.0.0.1:0", &cfg, &s), COMOCAP_SUCCESS) << comocap_thread_last_error();
   uint16_t port = 0;
   ASSERT_EQ(comocap_source_get_local_port(s, &port), COMOCAP_SUCCESS);
   ASSERT_NE(port, 0);
@@ -278,7 +278,7 @@ TEST(IoApi, UdpSourceOnLoopbackFeedsTheTracker) {
   comocap_source_totals tot = COMOCAP_SOURCE_TOTALS_INIT;
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   do {
-    int32_t ready = 0;
+    comocap_bool32 ready = COMOCAP_FALSE;
     comocap_source_wait(s, 0.01, &ready);
     comocap_source_drain(s, 0, nullptr);
     comocap_source_get_totals(s, &tot);

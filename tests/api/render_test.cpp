@@ -19,7 +19,6 @@ const std::string kAvatar = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/avatars/hum
 struct Fixture : ::testing::Test {
   comocap_avatar avatar = nullptr;
   comocap_renderer renderer = nullptr;
-  char error[512] = {0};
   void SetUp() override {
     ASSERT_EQ(comocap_avatar_create(&avatar), COMOCAP_SUCCESS);
     comocap_avatar_load_info li = COMOCAP_AVATAR_LOAD_INFO_INIT;
@@ -31,9 +30,9 @@ struct Fixture : ::testing::Test {
     comocap_avatar_destroy(avatar);
   }
   comocap_result create(int w, int h) {
-    comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+    comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
     ci.width = w, ci.height = h;
-    return comocap_renderer_create(&ci, &renderer, error, sizeof(error));
+    return comocap_renderer_create(&ci, &renderer);
   }
 };
 
@@ -49,7 +48,7 @@ size_t non_background(const std::vector<uint8_t>& px) {
 // build tree's link to shaders/); COMOCAP_SHADER_DIR and shader_dir override it, alone.
 TEST_F(Fixture, ShadersAreFoundBesideTheLibraryOrWhereTold) {
   namespace fs = std::filesystem;
-  ASSERT_EQ(create(16, 16), COMOCAP_SUCCESS) << error;
+  ASSERT_EQ(create(16, 16), COMOCAP_SUCCESS) << comocap_thread_last_error();
   const char* dir = nullptr;
   ASSERT_EQ(comocap_renderer_get_shader_dir(renderer, &dir), COMOCAP_SUCCESS);
   EXPECT_EQ(fs::path(dir), (fs::path(COMOCAP_BINARY_DIR) / "share/comocap/shaders").lexically_normal());
@@ -61,20 +60,20 @@ TEST_F(Fixture, ShadersAreFoundBesideTheLibraryOrWhereTold) {
   ASSERT_EQ(setenv("COMOCAP_SHADER_DIR", missing.c_str(), 1), 0);
   EXPECT_EQ(create(16, 16), COMOCAP_ERROR_FILE_IO);
   EXPECT_EQ(renderer, nullptr);
-  EXPECT_NE(std::string(error).find(missing + " (COMOCAP_SHADER_DIR) is not a directory"), std::string::npos) << error;
+  EXPECT_NE(std::string(comocap_thread_last_error()).find(missing + " (COMOCAP_SHADER_DIR) is not a directory"), std::string::npos) << comocap_thread_last_error();
   // The explicit directory wins over the environment.
-  comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+  comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
   ci.width = ci.height = 16;
   const std::string source_shaders = COMOCAP_TEST_SHADER_DIR;
   ci.shader_dir = source_shaders.c_str();
-  ASSERT_EQ(comocap_renderer_create(&ci, &renderer, error, sizeof error), COMOCAP_SUCCESS) << error;
+  ASSERT_EQ(comocap_renderer_create(&ci, &renderer), COMOCAP_SUCCESS) << comocap_thread_last_error();
   ASSERT_EQ(comocap_renderer_get_shader_dir(renderer, &dir), COMOCAP_SUCCESS);
   EXPECT_EQ(std::string(dir), source_shaders);
   unsetenv("COMOCAP_SHADER_DIR");
 }
 
 TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {
-  ASSERT_EQ(create(128, 96), COMOCAP_SUCCESS) << error;
+  ASSERT_EQ(create(128, 96), COMOCAP_SUCCESS) << comocap_thread_last_error();
   comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
   ai.avatar = avatar, ai.path = kAvatar.c_str();
   uint32_t index = 99;
@@ -89,7 +88,7 @@ TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {
   // Without the floor and hidden: background only. Shown: the avatar covers a good part of the frame.
   comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
   fi.floor = 0;
-  const uint8_t hidden = 0, shown = 1;
+  const comocap_bool32 hidden = COMOCAP_FALSE, shown = COMOCAP_TRUE;
   fi.visible = &hidden, fi.visible_count = 1;
   ASSERT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_SUCCESS) << comocap_renderer_last_error(renderer);
   ASSERT_EQ(comocap_renderer_read_pixels(renderer, size, &size, px.data()), COMOCAP_SUCCESS);
@@ -111,7 +110,7 @@ TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {
   EXPECT_EQ(comocap_renderer_read_pixels(renderer, 10, &size, small.data()), COMOCAP_ERROR_SIZE_INSUFFICIENT);
 
   const std::string png = std::string(COMOCAP_BINARY_DIR) + "/render_api_test.png";
-  EXPECT_EQ(comocap_render_write_png(png.c_str(), 128, 96, px.data(), error, sizeof(error)), COMOCAP_SUCCESS) << error;
+  EXPECT_EQ(comocap_render_write_png(png.c_str(), 128, 96, px.data()), COMOCAP_SUCCESS) << comocap_thread_last_error();
   FILE* f = std::fopen(png.c_str(), "rb");
   ASSERT_NE(f, nullptr);
   unsigned char magic[4] = {0};
@@ -123,20 +122,20 @@ TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {
 TEST_F(Fixture, BadSizesAreRefused) {
   EXPECT_EQ(create(0, 64), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(renderer, nullptr);
-  EXPECT_NE(std::string(error).find("outside 1..8192"), std::string::npos) << error;
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("outside 1..8192"), std::string::npos) << comocap_thread_last_error();
   EXPECT_EQ(create(64, 9000), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(create(-5, 64), COMOCAP_ERROR_INVALID_ARGUMENT);
-  comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+  comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
   ci.type = COMOCAP_TYPE_RENDER_FRAME_INFO;
-  EXPECT_EQ(comocap_renderer_create(&ci, &renderer, error, sizeof(error)), COMOCAP_ERROR_STRUCTURE_TYPE);
+  EXPECT_EQ(comocap_renderer_create(&ci, &renderer), COMOCAP_ERROR_STRUCTURE_TYPE);
   uint8_t px[4] = {0, 0, 0, 255};
-  EXPECT_EQ(comocap_render_write_png("/tmp/x.png", 0, 1, px, error, sizeof(error)), COMOCAP_ERROR_INVALID_ARGUMENT);
-  EXPECT_EQ(comocap_render_write_png("/no/such/dir/x.png", 1, 1, px, error, sizeof(error)), COMOCAP_ERROR_IMAGE);
-  EXPECT_NE(std::string(error).find("/no/such/dir/x.png"), std::string::npos) << error;
+  EXPECT_EQ(comocap_render_write_png("/tmp/x.png", 0, 1, px), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(comocap_render_write_png("/no/such/dir/x.png", 1, 1, px), COMOCAP_ERROR_IMAGE);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("/no/such/dir/x.png"), std::string::npos) << comocap_thread_last_error();
 }
 
 TEST_F(Fixture, BadAvatarsAndFramesChangeNothing) {
-  ASSERT_EQ(create(64, 64), COMOCAP_SUCCESS) << error;
+  ASSERT_EQ(create(64, 64), COMOCAP_SUCCESS) << comocap_thread_last_error();
   comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
   ai.avatar = avatar;
   const std::string other = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/avatars/cryptovoxels_vrm0.vrm";
@@ -147,7 +146,7 @@ TEST_F(Fixture, BadAvatarsAndFramesChangeNothing) {
   ai.path = "/no/such/avatar.glb";
   EXPECT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_ERROR_FILE_IO);
   comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
-  const uint8_t shown = 1;
+  const comocap_bool32 shown = COMOCAP_TRUE;
   fi.visible = &shown, fi.visible_count = 1;  // no avatar was added
   EXPECT_EQ(comocap_renderer_draw(renderer, &fi), COMOCAP_ERROR_INVALID_ARGUMENT);
   fi.visible = nullptr, fi.visible_count = 0;
@@ -177,10 +176,9 @@ TEST(RenderSmallStack, DrawsEveryShippedAvatarOnA256KbStack) {
       "render: OSMesa context, add every shipped avatar, draw with overlays, read pixels, PNG", [&] {
         std::vector<comocap_avatar> avatars;
         comocap_renderer r = nullptr;
-        char err[512] = {0};
-        comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+        comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
         ci.width = 160, ci.height = 120;
-        ASSERT_EQ(comocap_renderer_create(&ci, &r, err, sizeof err), COMOCAP_SUCCESS) << err;
+        ASSERT_EQ(comocap_renderer_create(&ci, &r), COMOCAP_SUCCESS) << comocap_thread_last_error();
         for (const std::string& f : files) {
           comocap_avatar a = nullptr;
           ASSERT_EQ(comocap_avatar_create(&a), COMOCAP_SUCCESS);
@@ -205,7 +203,7 @@ TEST(RenderSmallStack, DrawsEveryShippedAvatarOnA256KbStack) {
         ASSERT_EQ(comocap_renderer_read_pixels(r, size, &size, px.data()), COMOCAP_SUCCESS);
         drawn = non_background(px);
         const std::string png = std::string(COMOCAP_BINARY_DIR) + "/render_small_stack_test.png";
-        EXPECT_EQ(comocap_render_write_png(png.c_str(), 160, 120, px.data(), err, sizeof err), COMOCAP_SUCCESS) << err;
+        EXPECT_EQ(comocap_render_write_png(png.c_str(), 160, 120, px.data()), COMOCAP_SUCCESS) << comocap_thread_last_error();
         comocap_renderer_destroy(r);
         for (comocap_avatar a : avatars) comocap_avatar_destroy(a);
       });

@@ -54,7 +54,7 @@ TEST(ScheduleApi, PlansTheMostUncertainFirstWithTheTwoCallIdiom) {
   Fixture f;
   comocap_scheduler s = nullptr;
   ASSERT_EQ(comocap_scheduler_create(f.tracker, &s), COMOCAP_SUCCESS);
-  comocap_schedule_request r = COMOCAP_SCHEDULE_REQUEST_INIT;
+  comocap_schedule_info r = COMOCAP_SCHEDULE_INFO_INIT;
   r.slots = 3;
   uint32_t count = 0;
   ASSERT_EQ(comocap_scheduler_choose(s, &r, 0, &count, nullptr, nullptr), COMOCAP_SUCCESS);
@@ -99,7 +99,7 @@ TEST(ScheduleApi, Misuse) {
   EXPECT_STREQ(comocap_scheduler_last_error(nullptr), "invalid comocap_scheduler handle (NULL)");
   uint32_t count = 0, ids[4] = {7, 7, 7, 7};
   double gains[4] = {-1, -1, -1, -1};
-  comocap_schedule_request r = COMOCAP_SCHEDULE_REQUEST_INIT;
+  comocap_schedule_info r = COMOCAP_SCHEDULE_INFO_INIT;
   EXPECT_EQ(comocap_scheduler_choose(nullptr, &r, 4, &count, ids, gains), COMOCAP_ERROR_HANDLE_INVALID);
 
   ASSERT_EQ(comocap_scheduler_create(f.tracker, &s), COMOCAP_SUCCESS);
@@ -118,7 +118,7 @@ TEST(ScheduleApi, Misuse) {
   };
   r.type = COMOCAP_TYPE_TRACKER_CONFIG;
   expect(COMOCAP_ERROR_STRUCTURE_TYPE, "type tag");
-  r.type = COMOCAP_TYPE_SCHEDULE_REQUEST;
+  r.type = COMOCAP_TYPE_SCHEDULE_INFO;
   r.slots = 0;
   expect(COMOCAP_ERROR_INVALID_ARGUMENT, "slots");
   r.slots = 2;

@@ -1,6 +1,8 @@
 // The simulator through the public C API only, as the handshake sample drives it.
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -15,10 +17,9 @@ const std::string kA = COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/18_01.bvh";
 const std::string kB = COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/19_01.bvh";
 
 TEST(SimApi, HandshakeScenarioDrivesATracker) {
-  comocap_sim_options o = COMOCAP_SIM_OPTIONS_INIT;
+  comocap_sim_config o = COMOCAP_SIM_CONFIG_INIT;
   comocap_sim_scenario s = nullptr;
-  char err[256];
-  ASSERT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s, err, sizeof err), COMOCAP_SUCCESS) << err;
+  ASSERT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s), COMOCAP_SUCCESS) << comocap_thread_last_error();
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   ASSERT_EQ(comocap_sim_scenario_get_info(s, &info), COMOCAP_SUCCESS);
   EXPECT_EQ(info.users, 2u);
@@ -101,12 +102,13 @@ TEST(SimApi, HandshakeScenarioDrivesATracker) {
 }
 
 TEST(SimApi, HeadsetFixesAndOptions) {
-  comocap_sim_options o = COMOCAP_SIM_OPTIONS_INIT;
+  comocap_sim_config o = COMOCAP_SIM_CONFIG_INIT;
   o.headset = 1;
   o.layout = "paper2";
   o.contact_distance = -1.0;
   comocap_sim_scenario s = nullptr;
-  ASSERT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s, nullptr, 0), COMOCAP_SUCCESS);
+  ASSERT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s), COMOCAP_SUCCESS);
+  EXPECT_STREQ(comocap_thread_last_error(), "");  // a successful create clears the thread's message
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   ASSERT_EQ(comocap_sim_scenario_get_info(s, &info), COMOCAP_SUCCESS);
   EXPECT_EQ(info.environment_transceivers, 2u);
@@ -127,31 +129,33 @@ TEST(SimApi, HeadsetFixesAndOptions) {
 
 TEST(SimApi, BadInputGivesClearErrors) {
   comocap_sim_scenario s = reinterpret_cast<comocap_sim_scenario>(0x1);
-  char err[512];
-  EXPECT_EQ(comocap_sim_scenario_create_bvh("/no/such.bvh", kB.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_FILE_IO);
+  EXPECT_EQ(comocap_sim_scenario_create_bvh("/no/such.bvh", kB.c_str(), nullptr, &s), COMOCAP_ERROR_FILE_IO);
   EXPECT_EQ(s, nullptr);
-  EXPECT_NE(std::string(err).find("/no/such.bvh"), std::string::npos) << err;
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("/no/such.bvh"), std::string::npos) << comocap_thread_last_error();
   const std::string truncated = COMOCAP_TEST_DATA_DIR "/sim/truncated_motion.bvh";
-  EXPECT_EQ(comocap_sim_scenario_create_bvh(truncated.c_str(), kB.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_TRUNCATED);
-  EXPECT_NE(std::string(err).find("truncated_motion.bvh:20:"), std::string::npos) << err;
+  EXPECT_EQ(comocap_sim_scenario_create_bvh(truncated.c_str(), kB.c_str(), nullptr, &s), COMOCAP_ERROR_TRUNCATED);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("truncated_motion.bvh:20:"), std::string::npos) << comocap_thread_last_error();
   const std::string csv = COMOCAP_TEST_DATA_DIR "/sim/traj_non_numeric.csv";
-  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_PARSE);
-  EXPECT_NE(std::string(err).find("traj_non_numeric.csv:9:"), std::string::npos) << err;
-  char tiny[8];
-  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s, tiny, sizeof tiny), COMOCAP_ERROR_PARSE);
-  EXPECT_EQ(std::string(tiny).size(), 7u);
-  comocap_sim_options o = COMOCAP_SIM_OPTIONS_INIT;
+  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s), COMOCAP_ERROR_PARSE);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("traj_non_numeric.csv:9:"), std::string::npos) << comocap_thread_last_error();
+  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s), COMOCAP_ERROR_PARSE);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("traj_non_numeric.csv:9:"), std::string::npos);
+  // The message is per thread: another thread's slot is untouched ("" before any call there).
+  std::string other = "unset";
+  std::thread([&] { other = comocap_thread_last_error(); }).join();
+  EXPECT_EQ(other, "");
+  comocap_sim_config o = COMOCAP_SIM_CONFIG_INIT;
   o.type = COMOCAP_TYPE_TRACKER_CONFIG;
-  EXPECT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s, nullptr, 0), COMOCAP_ERROR_STRUCTURE_TYPE);
-  o = COMOCAP_SIM_OPTIONS_INIT;
+  EXPECT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s), COMOCAP_ERROR_STRUCTURE_TYPE);
+  o = COMOCAP_SIM_CONFIG_INIT;
   o.rate_hz = -5;
-  EXPECT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s, err, sizeof err), COMOCAP_ERROR_INVALID_ARGUMENT);
-  EXPECT_NE(std::string(err).find("rate"), std::string::npos);
-  o = COMOCAP_SIM_OPTIONS_INIT;
+  EXPECT_EQ(comocap_sim_scenario_create_bvh(kA.c_str(), kB.c_str(), &o, &s), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("rate"), std::string::npos);
+  o = COMOCAP_SIM_CONFIG_INIT;
   o.body_occlusion = 1;
   const std::string good_csv = COMOCAP_TEST_DATA_DIR "/sim/traj_good.csv";
-  EXPECT_EQ(comocap_sim_scenario_create_csv(good_csv.c_str(), &o, &s, err, sizeof err), COMOCAP_ERROR_INVALID_ARGUMENT);
-  EXPECT_EQ(comocap_sim_scenario_create_csv(good_csv.c_str(), nullptr, nullptr, err, sizeof err), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(comocap_sim_scenario_create_csv(good_csv.c_str(), &o, &s), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(comocap_sim_scenario_create_csv(good_csv.c_str(), nullptr, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(comocap_sim_scenario_step(nullptr, nullptr), COMOCAP_ERROR_HANDLE_INVALID);
   EXPECT_EQ(comocap_sim_scenario_get_info(nullptr, nullptr), COMOCAP_ERROR_HANDLE_INVALID);
 }
@@ -166,19 +170,18 @@ TEST(SimApi, AbsurdDeclaredSizesGiveTheParsersMessage) {
          "MOTION\nFrames: 100000000000000\nFrame Time: 0.0083333\n0 0 0\n";
   }
   comocap_sim_scenario s = nullptr;
-  char err[512] = "";
-  EXPECT_EQ(comocap_sim_scenario_create_bvh(huge.c_str(), kB.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_PARSE);
+  EXPECT_EQ(comocap_sim_scenario_create_bvh(huge.c_str(), kB.c_str(), nullptr, &s), COMOCAP_ERROR_PARSE);
   EXPECT_EQ(s, nullptr);
-  EXPECT_NE(std::string(err).find(huge + ":8: Frames: 100000000000000 declared, more than the limit"), std::string::npos) << err;
+  EXPECT_NE(std::string(comocap_thread_last_error()).find(huge + ":8: Frames: 100000000000000 declared, more than the limit"), std::string::npos) << comocap_thread_last_error();
   const std::string csv = ::testing::TempDir() + "/comocap_api_long.csv";
   {
     std::ofstream f(csv);
     f << "0,A,head,0,1,0\n0,A,right_wrist,0,1,0\n30000000,A,head,0,1,0\n30000000,A,right_wrist,0,1,0\n";
   }
-  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s, err, sizeof err), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(comocap_sim_scenario_create_csv(csv.c_str(), nullptr, &s), COMOCAP_ERROR_INVALID_ARGUMENT);
   EXPECT_EQ(s, nullptr);
-  EXPECT_NE(std::string(err).find(csv + ": lasts 3e+07 s"), std::string::npos) << err;
-  EXPECT_NE(std::string(err).find("more than the limit"), std::string::npos) << err;
+  EXPECT_NE(std::string(comocap_thread_last_error()).find(csv + ": lasts 3e+07 s"), std::string::npos) << comocap_thread_last_error();
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("more than the limit"), std::string::npos) << comocap_thread_last_error();
   std::remove(huge.c_str());
   std::remove(csv.c_str());
 }

@@ -142,9 +142,8 @@ bool track_cycle(comocap_sim_scenario sim, comocap_tracker tracker, std::vector<
 
 void load_handshake(Chain* c) {
   const std::string a = kMocap + "18_01.bvh", b = kMocap + "19_01.bvh";
-  char error[512] = {0};
-  ASSERT_EQ(comocap_sim_scenario_create_bvh(a.c_str(), b.c_str(), nullptr, &c->sim, error, sizeof error), COMOCAP_SUCCESS)
-      << error;
+  ASSERT_EQ(comocap_sim_scenario_create_bvh(a.c_str(), b.c_str(), nullptr, &c->sim), COMOCAP_SUCCESS)
+      << comocap_thread_last_error();
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   EXPECT_EQ(comocap_sim_scenario_get_info(c->sim, &info), COMOCAP_SUCCESS);
   EXPECT_EQ(info.users, 2u);
@@ -189,7 +188,8 @@ TEST(SmallStack, HandshakeFromBvhToPosedAvatars) {
         if (r == COMOCAP_NOT_READY) continue;
         ++posed;
         double joints[COMOCAP_BONE_COUNT * 3];
-        EXPECT_EQ(comocap_retarget_get_joint_positions(c.retarget, 1, joints), COMOCAP_SUCCESS);
+        uint32_t bones = 0;
+        EXPECT_EQ(comocap_retarget_get_joint_positions(c.retarget, 1, COMOCAP_BONE_COUNT, &bones, joints), COMOCAP_SUCCESS);
         for (comocap_avatar a : c.avatars) {
           uint32_t n = 0;
           comocap_avatar_get_world_matrices(a, 0, &n, nullptr);
@@ -260,9 +260,9 @@ TEST(SmallStack, SchedulerAndIo) {
     ASSERT_EQ(comocap_scheduler_create(c.tracker, &sch), COMOCAP_SUCCESS);
     comocap_source_config sc = COMOCAP_SOURCE_CONFIG_INIT;
     comocap_source src = nullptr;
-    ASSERT_EQ(comocap_source_create("push:", &sc, &src), COMOCAP_SUCCESS) << comocap_io_last_create_error();
+    ASSERT_EQ(comocap_source_create("push:", &sc, &src), COMOCAP_SUCCESS) << comocap_thread_last_error();
     comocap_recorder rec = nullptr;
-    ASSERT_EQ(comocap_recorder_create(file.c_str(), c.rig, nullptr, &rec), COMOCAP_SUCCESS) << comocap_io_last_create_error();
+    ASSERT_EQ(comocap_recorder_create(file.c_str(), c.rig, nullptr, &rec), COMOCAP_SUCCESS) << comocap_thread_last_error();
     ASSERT_EQ(comocap_source_attach(src, c.tracker), COMOCAP_SUCCESS);
     ASSERT_EQ(comocap_source_set_recorder(src, rec), COMOCAP_SUCCESS);
     std::vector<unsigned char> datagram(65536);
@@ -279,7 +279,7 @@ TEST(SmallStack, SchedulerAndIo) {
       ASSERT_EQ(comocap_source_push_ranges(src, 8, k, r.data(), n), COMOCAP_SUCCESS);  // the same records, pushed
       uint32_t applied = 0;
       EXPECT_EQ(comocap_source_drain(src, 0, &applied), COMOCAP_SUCCESS);
-      comocap_schedule_request req = COMOCAP_SCHEDULE_REQUEST_INIT;
+      comocap_schedule_info req = COMOCAP_SCHEDULE_INFO_INIT;
       req.slots = 4;
       uint32_t ids[4], count = 0;
       double gains[4];
@@ -301,7 +301,7 @@ TEST(SmallStack, SchedulerAndIo) {
     // The recording back through a fresh tracker built from the file's own rig.
     comocap_source replay = nullptr;
     const std::string url = "file://" + file;
-    ASSERT_EQ(comocap_source_create(url.c_str(), nullptr, &replay), COMOCAP_SUCCESS) << comocap_io_last_create_error();
+    ASSERT_EQ(comocap_source_create(url.c_str(), nullptr, &replay), COMOCAP_SUCCESS) << comocap_thread_last_error();
     comocap_rig rig = nullptr;
     ASSERT_EQ(comocap_rig_create(&rig), COMOCAP_SUCCESS);
     ASSERT_EQ(comocap_source_get_rig(replay, rig), COMOCAP_SUCCESS);

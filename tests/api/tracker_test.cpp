@@ -345,8 +345,8 @@ TEST(CApi, RigLimitsAndTrackerSizeAreRefusedWithMessages) {
   comocap_tracker t = nullptr;
   EXPECT_EQ(comocap_tracker_create(big.rig, &c, &t), COMOCAP_ERROR_OUT_OF_MEMORY);
   EXPECT_EQ(t, nullptr);
-  EXPECT_NE(std::string(comocap_rig_last_error(big.rig)).find("joint keeps a dense 78000 x 78000 covariance"),
-            std::string::npos) << comocap_rig_last_error(big.rig);
+  EXPECT_NE(std::string(comocap_thread_last_error()).find("joint keeps a dense 78000 x 78000 covariance"),
+            std::string::npos) << comocap_thread_last_error();
 }
 
 }  // namespace

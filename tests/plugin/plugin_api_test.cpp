@@ -112,12 +112,12 @@ comocap_plugin_get_api_fn Plugin::get_api_ = nullptr;
 TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   EXPECT_EQ(api_->version, COMOCAP_PLUGIN_API_VERSION);
   EXPECT_EQ(api_->struct_size, sizeof(comocap_plugin_api));
-  EXPECT_GE(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
-  // Every member after the two header words is a function pointer and none is missing.
+  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_2_0);
+  // Every member after the two header words is a function pointer and none is missing (the
+  // layout itself is checked slot by slot at compile time: plugin/src/plugin_table.inc).
   const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
-  // 1.0: comocap.h + inbox; 1.1: comocap_sim.h; 1.2: comocap_avatar.h; 1.3: comocap_io.h;
-  // 1.4: comocap_schedule.h
-  EXPECT_EQ(functions, 31u + 13u + 18u + 22u + 4u);
+  EXPECT_EQ(offsetof(comocap_plugin_api, get_version), 8u);
+  EXPECT_EQ(8u + functions * sizeof(void*), sizeof(comocap_plugin_api));
   for (size_t i = 0; i < functions; ++i) {
     void* fn = nullptr;
     std::memcpy(&fn, reinterpret_cast<const char*>(api_) + offsetof(comocap_plugin_api, get_version) + i * sizeof(void*),
@@ -126,56 +126,32 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   }
   EXPECT_EQ(COMOCAP_VERSION_MAJOR(api_->get_version()), COMOCAP_VERSION_MAJOR(COMOCAP_HEADER_VERSION));
   EXPECT_STREQ(api_->result_to_string(COMOCAP_ERROR_QUEUE_FULL), "COMOCAP_ERROR_QUEUE_FULL");
+  EXPECT_STREQ(api_->structure_type_to_string(COMOCAP_TYPE_PLUGIN_INBOX_STATS), "COMOCAP_TYPE_PLUGIN_INBOX_STATS");
+  EXPECT_STREQ(api_->structure_type_to_string(static_cast<comocap_structure_type>(12345)), "COMOCAP_TYPE_UNKNOWN");
 }
 
 TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   const comocap_plugin_api* newer = nullptr;
-  // A host from the future (minor 9) gets what this plugin has: minor 4, and can see it.
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 9, 3), &newer), COMOCAP_SUCCESS);
-  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(1, 4, 0));
-  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_1_4);
+  // A host from the future (minor 9) gets what this plugin has: minor 0, and can see it.
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 9, 3), &newer), COMOCAP_SUCCESS);
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(2, 0, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_2_0);
   EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, scheduler_choose));
-  // A 1.3 host gets the I/O group but not the scheduler.
-  const comocap_plugin_api* one_three = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_3, &one_three), COMOCAP_SUCCESS);
-  EXPECT_EQ(one_three->version, COMOCAP_MAKE_VERSION(1, 3, 0));
-  EXPECT_EQ(one_three->struct_size, COMOCAP_PLUGIN_API_SIZE_1_3);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_three, encode_ranges));
-  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_three, scheduler_create));
-  // A 1.2 host gets the avatars but not the I/O group.
-  const comocap_plugin_api* one_two = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_2, &one_two), COMOCAP_SUCCESS);
-  EXPECT_EQ(one_two->struct_size, COMOCAP_PLUGIN_API_SIZE_1_2);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_two, retarget_get_joint_positions));
-  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_two, source_create));
-  // A 1.1 host gets the 1.1 prefix: the simulator, not the avatars.
-  const comocap_plugin_api* one_one = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_1, &one_one), COMOCAP_SUCCESS);
-  EXPECT_EQ(one_one->version, COMOCAP_MAKE_VERSION(1, 1, 0));
-  EXPECT_EQ(one_one->struct_size, COMOCAP_PLUGIN_API_SIZE_1_1);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(one_one, sim_scenario_joint_name));
-  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(one_one, avatar_create));
   const comocap_plugin_api* patched = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(1, 4, 77), &patched), COMOCAP_SUCCESS);
-  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(1, 4, 0));
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 0, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(2, 0, 0));
+  EXPECT_EQ(patched, newer);  // one static table per minor
 }
 
-TEST_F(Plugin, KeepsServingOneZeroHostsTheOneZeroTable) {
-  // A host compiled against 1.0 gets exactly the 1.0 prefix: its size, its version, and the
-  // simulator members are outside it (and NULL in that table, never reached by such a host).
-  const comocap_plugin_api* old = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_1_0, &old), COMOCAP_SUCCESS);
-  EXPECT_EQ(old->version, COMOCAP_MAKE_VERSION(1, 0, 0));
-  EXPECT_EQ(old->struct_size, COMOCAP_PLUGIN_API_SIZE_1_0);
-  EXPECT_EQ(old->struct_size, 8u + 31u * sizeof(void*));
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(old, inbox_last_error));
-  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(old, sim_scenario_create_bvh));
-  // The 1.0 members are the same functions in both tables.
-  EXPECT_EQ(std::memcmp(reinterpret_cast<const char*>(old) + 8, reinterpret_cast<const char*>(api_) + 8,
-                        COMOCAP_PLUGIN_API_SIZE_1_0 - 8),
-            0);
-  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_1_4);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_create_bvh));
+TEST_F(Plugin, RefusesAHostOfAnotherMajor) {
+  // Table 2.0 retyped members of 1.x (the creation-failure and two-call changes): a 1.x host
+  // would call them with the old arguments, so it is refused, with *out_api NULL.
+  for (uint32_t v : {COMOCAP_MAKE_VERSION(1, 4, 0), COMOCAP_MAKE_VERSION(1, 0, 0), COMOCAP_MAKE_VERSION(3, 0, 0)}) {
+    const comocap_plugin_api* api = reinterpret_cast<const comocap_plugin_api*>(this);
+    EXPECT_EQ(get_api_(v, &api), COMOCAP_ERROR_VERSION_UNSUPPORTED);
+    EXPECT_EQ(api, nullptr);
+  }
+  EXPECT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION, nullptr), COMOCAP_ERROR_INVALID_ARGUMENT);
 }
 
 // The scheduler through the table: transceiver 2 left uninitialised is planned first, the
@@ -189,7 +165,7 @@ TEST_F(Plugin, SchedulesTransmittersThroughTheTable) {
   }
   comocap_scheduler scheduler = nullptr;
   ASSERT_EQ(api_->scheduler_create(tracker, &scheduler), COMOCAP_SUCCESS);
-  comocap_schedule_request request = COMOCAP_SCHEDULE_REQUEST_INIT;
+  comocap_schedule_info request = COMOCAP_SCHEDULE_INFO_INIT;
   request.slots = 2;
   uint32_t count = 0;
   ASSERT_EQ(api_->scheduler_choose(scheduler, &request, 0, &count, nullptr, nullptr), COMOCAP_SUCCESS);
@@ -212,11 +188,10 @@ TEST_F(Plugin, RunsTheSimulatorThroughTheTable) {
   ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, sim_scenario_joint_name));
   const std::string dir = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/mocap/cmu/";
   comocap_sim_scenario scenario = nullptr;
-  char message[512] = "";
   ASSERT_EQ(api_->sim_scenario_create_bvh((dir + "18_01.bvh").c_str(), (dir + "19_01.bvh").c_str(), nullptr,
-                                          &scenario, message, sizeof message),
+                                          &scenario),
             COMOCAP_SUCCESS)
-      << message;
+      << api_->thread_last_error();
   comocap_sim_info info = COMOCAP_SIM_INFO_INIT;
   ASSERT_EQ(api_->sim_scenario_get_info(scenario, &info), COMOCAP_SUCCESS);
   EXPECT_EQ(info.users, 2u);
@@ -242,22 +217,20 @@ TEST_F(Plugin, RunsTheSimulatorThroughTheTable) {
   // A missing file: refused with a message naming it, and no scenario.
   scenario = reinterpret_cast<comocap_sim_scenario>(&count);
   EXPECT_EQ(api_->sim_scenario_create_bvh((dir + "no-such.bvh").c_str(), (dir + "19_01.bvh").c_str(), nullptr,
-                                          &scenario, message, sizeof message),
+                                          &scenario),
             COMOCAP_ERROR_FILE_IO);
   EXPECT_EQ(scenario, nullptr);
-  EXPECT_NE(std::string(message).find("no-such.bvh"), std::string::npos) << message;
+  EXPECT_NE(std::string(api_->thread_last_error()).find("no-such.bvh"), std::string::npos) << api_->thread_last_error();
 }
 
 TEST_F(Plugin, RetargetsTheHandshakeOntoAnAvatarThroughTheTable) {
   ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, retarget_get_joint_positions));
   const std::string data = std::string(COMOCAP_SAMPLE_DATA_DIR);
   comocap_sim_scenario scenario = nullptr;
-  char message[512] = "";
   ASSERT_EQ(api_->sim_scenario_create_bvh((data + "/mocap/cmu/18_01.bvh").c_str(),
-                                          (data + "/mocap/cmu/19_01.bvh").c_str(), nullptr, &scenario, message,
-                                          sizeof message),
+                                          (data + "/mocap/cmu/19_01.bvh").c_str(), nullptr, &scenario),
             COMOCAP_SUCCESS)
-      << message;
+      << api_->thread_last_error();
   comocap_rig rig = nullptr;
   ASSERT_EQ(api_->sim_scenario_create_rig(scenario, &rig), COMOCAP_SUCCESS);
   comocap_tracker tracker = nullptr;
@@ -301,7 +274,9 @@ TEST_F(Plugin, RetargetsTheHandshakeOntoAnAvatarThroughTheTable) {
   ASSERT_EQ(posed, COMOCAP_SUCCESS) << "not posed within 150 cycles";
   // The solved right hand is near A's true right-wrist joint (RightHand), within a few cm.
   double joints[COMOCAP_BONE_COUNT * 3];
-  ASSERT_EQ(api_->retarget_get_joint_positions(retarget, 1, joints), COMOCAP_SUCCESS);
+  uint32_t bone_count = 0;
+  ASSERT_EQ(api_->retarget_get_joint_positions(retarget, 1, COMOCAP_BONE_COUNT, &bone_count, joints), COMOCAP_SUCCESS);
+  ASSERT_EQ(bone_count, static_cast<uint32_t>(COMOCAP_BONE_COUNT));
   uint32_t joint_count = 0;
   ASSERT_EQ(api_->sim_scenario_get_joints(scenario, 1, 0, &joint_count, nullptr), COMOCAP_SUCCESS);
   std::vector<double> xyz(3 * joint_count);
@@ -333,11 +308,10 @@ TEST_F(Plugin, StreamsTheHandshakeThroughASourceAndARecorder) {
   ASSERT_TRUE(COMOCAP_PLUGIN_API_HAS(api_, encode_ranges));
   const std::string data = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/mocap/cmu/";
   comocap_sim_scenario scenario = nullptr;
-  char message[512] = "";
   ASSERT_EQ(api_->sim_scenario_create_bvh((data + "18_01.bvh").c_str(), (data + "19_01.bvh").c_str(), nullptr,
-                                          &scenario, message, sizeof message),
+                                          &scenario),
             COMOCAP_SUCCESS)
-      << message;
+      << api_->thread_last_error();
   comocap_rig rig = nullptr;
   ASSERT_EQ(api_->sim_scenario_create_rig(scenario, &rig), COMOCAP_SUCCESS);
   comocap_tracker streamed = nullptr, direct = nullptr;
@@ -346,13 +320,13 @@ TEST_F(Plugin, StreamsTheHandshakeThroughASourceAndARecorder) {
   const std::string recording = ::testing::TempDir() + "plugin_handshake.ccrec";
   comocap_recorder recorder = nullptr;
   ASSERT_EQ(api_->recorder_create(recording.c_str(), rig, nullptr, &recorder), COMOCAP_SUCCESS)
-      << api_->io_last_create_error();
+      << api_->thread_last_error();
   api_->rig_destroy(rig);
 
   comocap_source source = nullptr;
   EXPECT_LT(api_->source_create("gopher://nowhere", nullptr, &source), 0);
-  EXPECT_STRNE(api_->io_last_create_error(), "");
-  ASSERT_EQ(api_->source_create("push:", nullptr, &source), COMOCAP_SUCCESS) << api_->io_last_create_error();
+  EXPECT_STRNE(api_->thread_last_error(), "");
+  ASSERT_EQ(api_->source_create("push:", nullptr, &source), COMOCAP_SUCCESS) << api_->thread_last_error();
   ASSERT_EQ(api_->source_attach(source, streamed), COMOCAP_SUCCESS) << api_->source_last_error(source);
   ASSERT_EQ(api_->source_set_recorder(source, recorder), COMOCAP_SUCCESS) << api_->source_last_error(source);
 
@@ -417,7 +391,7 @@ TEST_F(Plugin, StreamsTheHandshakeThroughASourceAndARecorder) {
   // The recording opens as a file source with the scenario's rig.
   comocap_source file = nullptr;
   ASSERT_EQ(api_->source_create(("file://" + recording).c_str(), nullptr, &file), COMOCAP_SUCCESS)
-      << api_->io_last_create_error();
+      << api_->thread_last_error();
   comocap_rig replayed = nullptr;
   ASSERT_EQ(api_->rig_create(&replayed), COMOCAP_SUCCESS);
   ASSERT_EQ(api_->source_get_rig(file, replayed), COMOCAP_SUCCESS) << api_->source_last_error(file);
@@ -435,7 +409,7 @@ TEST_F(Plugin, StreamsTheHandshakeThroughASourceAndARecorder) {
 
 TEST_F(Plugin, RefusesAnotherMajorAndClearsTheOutPointer) {
   const comocap_plugin_api* out = api_;
-  EXPECT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 0, 0), &out), COMOCAP_ERROR_VERSION_UNSUPPORTED);
+  EXPECT_EQ(get_api_(COMOCAP_MAKE_VERSION(3, 0, 0), &out), COMOCAP_ERROR_VERSION_UNSUPPORTED);
   EXPECT_EQ(out, nullptr);
   out = api_;
   // The library's own version (0.1.0) is not a table version: a host mixing them up is refused.

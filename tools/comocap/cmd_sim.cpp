@@ -52,7 +52,7 @@ int run_sim(const SimArgs& a) {
     return bad("nothing to do: give --send udp://HOST:PORT, --record FILE and/or --rig-out FILE");
   }
   if (!a.csv.empty() && !a.mocap.empty()) return bad("give either --mocap A.bvh B.bvh or --trajectories F.csv");
-  comocap_sim_options o = COMOCAP_SIM_OPTIONS_INIT;
+  comocap_sim_config o = COMOCAP_SIM_CONFIG_INIT;
   o.layout = a.layout.c_str();
   o.rate_hz = a.rate;
   o.noise_sigma = a.noise_mm / 1000.0;
@@ -64,18 +64,17 @@ int run_sim(const SimArgs& a) {
   } else {
     return bad("--timing must be all-pairs or broadcast");
   }
-  char err[512] = "";
   comocap_sim_scenario sc = nullptr;
   comocap_result r;
   if (!a.csv.empty()) {
-    r = comocap_sim_scenario_create_csv(a.csv.c_str(), &o, &sc, err, sizeof err);
+    r = comocap_sim_scenario_create_csv(a.csv.c_str(), &o, &sc);
   } else {
     const std::string dir = COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu/";
     const std::string pa = a.mocap.empty() ? dir + "18_01.bvh" : a.mocap[0];
     const std::string pb = a.mocap.empty() ? dir + "19_01.bvh" : a.mocap[1];
-    r = comocap_sim_scenario_create_bvh(pa.c_str(), pb.c_str(), &o, &sc, err, sizeof err);
+    r = comocap_sim_scenario_create_bvh(pa.c_str(), pb.c_str(), &o, &sc);
   }
-  if (COMOCAP_FAILED(r)) return bad(err);
+  if (COMOCAP_FAILED(r)) return bad(comocap_thread_last_error());
   std::unique_ptr<comocap_sim_scenario_T, void (*)(comocap_sim_scenario)> guard_sc(sc, comocap_sim_scenario_destroy);
   comocap_rig rig_handle = nullptr;
   if (COMOCAP_FAILED(comocap_sim_scenario_create_rig(sc, &rig_handle))) return bad(comocap_sim_scenario_last_error(sc));

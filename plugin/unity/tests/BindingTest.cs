@@ -136,20 +136,20 @@ static class BindingTest
     static void CheckNegotiation()
     {
         Plugin.Load();
-        Expect(Plugin.NegotiatedVersion == Plugin.MakeVersion(1, 1, 0), "negotiated 1.1");
-        Expect(Plugin.HasSimulator, "the 1.1 table has the simulator");
-        uint newest = Plugin.Negotiate(Plugin.MakeVersion(1, 7, 0));
-        Expect(Plugin.VersionMajor(newest) == 1 && Plugin.VersionMinor(newest) >= 1 && Plugin.VersionMinor(newest) <= 7,
-               "a newer minor is answered with the plugin's newest minor, at least the binding's 1.1");
-        Expect(Plugin.Negotiate(Plugin.MakeVersion(1, 0, 0)) == Plugin.MakeVersion(1, 0, 0), "a 1.0 host is answered with 1.0");
+        Expect(Plugin.NegotiatedVersion == Plugin.ApiVersion, "negotiated the binding's version");
+        Expect(Plugin.VersionMajor(Plugin.NegotiatedVersion) == 2, "table major 2");
+        Expect(Plugin.HasSimulator, "the table has the simulator");
+        uint newest = Plugin.Negotiate(Plugin.MakeVersion(2, 7, 0));
+        Expect(Plugin.VersionMajor(newest) == 2 && Plugin.VersionMinor(newest) <= 7,
+               "a newer minor is answered with the plugin's newest minor");
         try
         {
-            Plugin.Negotiate(Plugin.MakeVersion(2, 0, 0));
-            Expect(false, "major 2 must be refused");
+            Plugin.Negotiate(Plugin.MakeVersion(1, 4, 0));
+            Expect(false, "major 1 must be refused");
         }
         catch (ComocapException e)
         {
-            Expect(e.Code == Result.ErrorVersionUnsupported, "major 2 refused with VersionUnsupported, got " + e.Code);
+            Expect(e.Code == Result.ErrorVersionUnsupported, "major 1 refused with VersionUnsupported, got " + e.Code);
         }
         Console.WriteLine("plugin: comocap " + Plugin.LibraryVersionString + ", table " +
                           Plugin.VersionMajor(Plugin.NegotiatedVersion) + "." + Plugin.VersionMinor(Plugin.NegotiatedVersion) +
@@ -368,7 +368,7 @@ static class BindingTest
 
     static void TrackHandshake(string bvhA, string bvhB, int frames, Dictionary<uint, double[]> reference)
     {
-        using (Scenario scenario = Scenario.CreateBvh(bvhA, bvhB, SimOptions.Defaults(), "room4", null))
+        using (Scenario scenario = Scenario.CreateBvh(bvhA, bvhB, SimConfig.Defaults(), "room4", null))
         {
             SimInfo info = scenario.Info;
             Expect(info.Users == 2 && info.BodyTransceivers == 26 && info.EnvironmentTransceivers == 4,
@@ -466,7 +466,7 @@ static class BindingTest
         }
         try
         {
-            using (Scenario.CreateBvh(bvhB + ".missing", bvhB, SimOptions.Defaults(), null, null)) { }
+            using (Scenario.CreateBvh(bvhB + ".missing", bvhB, SimConfig.Defaults(), null, null)) { }
             Expect(false, "handshake: a missing BVH must be refused");
         }
         catch (ComocapException e)
@@ -474,7 +474,7 @@ static class BindingTest
             Expect(e.Code == Result.ErrorFileIo && e.Message.Contains(".missing"),
                    "handshake: a missing BVH is refused with FileIo and its name, got " + e.Message);
         }
-        Scenario gone = Scenario.CreateBvh(bvhA, bvhB, SimOptions.Defaults(), null, null);
+        Scenario gone = Scenario.CreateBvh(bvhA, bvhB, SimConfig.Defaults(), null, null);
         gone.Dispose();
         try
         {

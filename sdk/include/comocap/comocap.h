@@ -158,22 +158,73 @@ COMOCAP_API const char* comocap_result_to_string(comocap_result result);
  * Structure type tags
  * ------------------------------------------------------------------------------------------- */
 
-/** The type tag that begins every struct passed in or out. */
+/** The type tag that begins every struct passed in or out: one enum for every header, one range
+ *  of values per header (1-99 the tracker: comocap.h and comocap_schedule.h; 100-199
+ *  comocap_sim.h; 200-299 comocap_io.h; 300-399 comocap_avatar.h; 400-499 comocap_render.h;
+ *  500-599 comocap_plugin.h). Values are never reused. */
 typedef enum comocap_structure_type {
   COMOCAP_TYPE_UNKNOWN = 0,
-  COMOCAP_TYPE_RIG_USER_INFO = 1,
-  COMOCAP_TYPE_RIG_TRANSCEIVER_INFO = 2,
-  COMOCAP_TYPE_TRACKER_CONFIG = 3,
-  COMOCAP_TYPE_RANGE_MEASUREMENT = 4,
-  COMOCAP_TYPE_POSITION_FIX = 5,
-  COMOCAP_TYPE_TRANSCEIVER_STATE = 6,
-  COMOCAP_TYPE_RELATIVE_POSITION = 7,
-  COMOCAP_TYPE_STEP_DIAGNOSTICS = 8,
-  COMOCAP_TYPE_USER_STATUS = 9,
-  /* 10 is COMOCAP_TYPE_SCHEDULE_REQUEST, defined in comocap_schedule.h. */
-  /* 100-199: simulation; 200-299: I/O; 300-399: avatars and retargeting; 400-499: rendering */
+  COMOCAP_TYPE_RIG_USER_INFO = 1,             /**< comocap_user_info */
+  COMOCAP_TYPE_RIG_TRANSCEIVER_INFO = 2,      /**< comocap_transceiver_info */
+  COMOCAP_TYPE_TRACKER_CONFIG = 3,            /**< comocap_tracker_config */
+  COMOCAP_TYPE_RANGE_MEASUREMENT = 4,         /**< comocap_range_measurement */
+  COMOCAP_TYPE_POSITION_FIX = 5,              /**< comocap_position_fix */
+  COMOCAP_TYPE_TRANSCEIVER_STATE = 6,         /**< comocap_transceiver_state */
+  COMOCAP_TYPE_RELATIVE_POSITION = 7,         /**< comocap_relative_position */
+  COMOCAP_TYPE_STEP_DIAGNOSTICS = 8,          /**< comocap_step_diagnostics */
+  COMOCAP_TYPE_USER_STATUS = 9,               /**< comocap_user_status */
+  COMOCAP_TYPE_SCHEDULE_INFO = 10,            /**< comocap_schedule_info (comocap_schedule.h) */
+  COMOCAP_TYPE_SIM_CONFIG = 100,              /**< comocap_sim_config (comocap_sim.h) */
+  COMOCAP_TYPE_SIM_INFO = 101,                /**< comocap_sim_info */
+  COMOCAP_TYPE_SIM_TRUTH = 102,               /**< comocap_sim_truth */
+  COMOCAP_TYPE_SOURCE_CONFIG = 200,           /**< comocap_source_config (comocap_io.h) */
+  COMOCAP_TYPE_SENDER_STATS = 201,            /**< comocap_sender_stats */
+  COMOCAP_TYPE_SOURCE_TOTALS = 202,           /**< comocap_source_totals */
+  COMOCAP_TYPE_RECORDER_CONFIG = 203,         /**< comocap_recorder_config */
+  COMOCAP_TYPE_AVATAR_LOAD_INFO = 300,        /**< comocap_avatar_load_info (comocap_avatar.h) */
+  COMOCAP_TYPE_AVATAR_NODE_INFO = 301,        /**< comocap_avatar_node_info */
+  COMOCAP_TYPE_RETARGET_CONFIG = 302,         /**< comocap_retarget_config */
+  COMOCAP_TYPE_RETARGET_SITE = 303,           /**< comocap_retarget_site */
+  COMOCAP_TYPE_RENDERER_CONFIG = 400,         /**< comocap_renderer_config (comocap_render.h) */
+  COMOCAP_TYPE_RENDER_AVATAR_INFO = 401,      /**< comocap_render_avatar_info */
+  COMOCAP_TYPE_RENDER_FRAME_INFO = 402,       /**< comocap_render_frame_info */
+  COMOCAP_TYPE_PLUGIN_INBOX_CONFIG = 500,     /**< comocap_plugin_inbox_config (comocap_plugin.h) */
+  COMOCAP_TYPE_PLUGIN_INBOX_STATS = 501,      /**< comocap_plugin_inbox_stats */
   COMOCAP_TYPE_MAX_ENUM = 0x7FFFFFFF
 } comocap_structure_type;
+
+/** The enumerant's name, e.g. "COMOCAP_TYPE_RANGE_MEASUREMENT"; "COMOCAP_TYPE_UNKNOWN" for a value
+ *  no header defines. Static storage. Any thread. */
+COMOCAP_API const char* comocap_structure_type_to_string(comocap_structure_type type);
+
+/* ---------------------------------------------------------------------------------------------
+ * Booleans, flags and the thread's last message
+ * ------------------------------------------------------------------------------------------- */
+
+/** A boolean in a struct or an argument: COMOCAP_FALSE (0) or COMOCAP_TRUE (1); any non-zero value
+ *  passed in counts as true. 32 bits wide, so that structs keep their alignment in every language. */
+typedef int32_t comocap_bool32;
+/** comocap_bool32 false. */
+#define COMOCAP_FALSE 0
+/** comocap_bool32 true. */
+#define COMOCAP_TRUE 1
+
+/** Bits of COMOCAP_RANGE_FLAG_* (comocap_range_measurement::flags). */
+typedef uint32_t comocap_range_flags;
+/** Bits of COMOCAP_STATUS_* (comocap_user_status::flags). */
+typedef uint32_t comocap_status_flags;
+
+/** The details of the latest failed call made on this thread that has no handle to keep a
+ *  message: every create (comocap_rig_create, comocap_tracker_create, comocap_sim_scenario_create_*,
+ *  comocap_source_create, comocap_recorder_create, comocap_retarget_create,
+ *  comocap_scheduler_create, comocap_avatar_create, comocap_renderer_create) and every call that
+ *  takes no handle (comocap_method_from_name, comocap_encode_ranges, comocap_render_write_png).
+ *  "" after such a call succeeds. This is the one way a creation failure is reported: the create
+ *  returns its code, leaves *out NULL and writes the reason here. Calls on a handle keep their
+ *  message on the handle (the *_last_error call of its type). Per thread (thread-local storage),
+ *  shared by libcomocap and libcomocap_render; valid until the next such call on this thread.
+ *  Any thread. */
+COMOCAP_API const char* comocap_thread_last_error(void);
 
 /* ---------------------------------------------------------------------------------------------
  * Rig: who wears which transceiver, and which transceivers stand fixed in the room
@@ -326,7 +377,7 @@ typedef struct comocap_range_measurement {
   uint32_t to_id;              /**< the other end of the range */
   double range;                /**< m, >= 0 and <= config.max_range */
   double sigma;                /**< m, in [1e-6, 10]; ignored with COMOCAP_RANGE_FLAG_DEFAULT_SIGMA */
-  uint32_t flags;              /**< COMOCAP_RANGE_FLAG_* */
+  comocap_range_flags flags;   /**< COMOCAP_RANGE_FLAG_* */
 } comocap_range_measurement;
 /** Initialises a comocap_range_measurement: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RANGE_MEASUREMENT_INIT \
@@ -380,7 +431,7 @@ typedef struct comocap_transceiver_state {
   void* next; /**< extension chain: NULL (no extension is defined yet) */
   uint32_t transceiver_id;     /**< the transceiver */
   uint32_t user_id;            /**< its wearer, or COMOCAP_ENVIRONMENT_USER */
-  int32_t initialised;         /**< 0 until the filter has a position for it */
+  comocap_bool32 initialised;  /**< COMOCAP_FALSE until the filter has a position for it */
   double position[3];          /**< room frame (m) */
   double velocity[3];          /**< room frame (m/s) */
   double position_covariance[9]; /**< row-major 3x3 (m^2). While the user's group is flagged
@@ -455,7 +506,7 @@ typedef struct comocap_user_status {
   comocap_structure_type type; /**< COMOCAP_TYPE_USER_STATUS */
   void* next;                  /**< extension chain: NULL (no extension is defined yet) */
   uint32_t user_id;            /**< the user */
-  uint32_t flags;              /**< COMOCAP_STATUS_* */
+  comocap_status_flags flags;  /**< COMOCAP_STATUS_* */
   double unobservable_axis[3]; /**< with ROTATION_UNOBSERVABLE: the worst-observed rotation axis */
   double weakest_mode_sigma;   /**< std. dev. (m, rotations at 1 m lever) of the weakest absolute mode */
   double nis_mean;             /**< recent mean NIS of this user's measurements */

@@ -22,15 +22,6 @@
 extern "C" {
 #endif
 
-/** The type tag of comocap_avatar_load_info. */
-#define COMOCAP_TYPE_AVATAR_LOAD_INFO ((comocap_structure_type)300)
-/** The type tag of comocap_avatar_node_info. */
-#define COMOCAP_TYPE_AVATAR_NODE_INFO ((comocap_structure_type)301)
-/** The type tag of comocap_retarget_config. */
-#define COMOCAP_TYPE_RETARGET_CONFIG ((comocap_structure_type)302)
-/** The type tag of comocap_retarget_site. */
-#define COMOCAP_TYPE_RETARGET_SITE ((comocap_structure_type)303)
-
 /** An avatar: its node hierarchy, skins and humanoid map, and its latest pose. */
 typedef struct comocap_avatar_T* comocap_avatar;
 /** Retargeting for one tracker: a body solver per bound user, the avatars, hand contacts. */
@@ -64,7 +55,8 @@ typedef struct comocap_avatar_load_info {
 /** Initialises a comocap_avatar_load_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_AVATAR_LOAD_INFO_INIT {COMOCAP_TYPE_AVATAR_LOAD_INFO, NULL, NULL, NULL}
 
-/** Creates an empty avatar. Any thread. */
+/** Creates an empty avatar. Errors (the details in comocap_thread_last_error()):
+ *  INVALID_ARGUMENT, OUT_OF_MEMORY. Any thread. */
 COMOCAP_API comocap_result comocap_avatar_create(comocap_avatar* out_avatar);
 /** Destroys an avatar (unbinding it from its retarget first); NULL or any invalid handle is a
  *  no-op. */
@@ -135,7 +127,7 @@ typedef struct comocap_retarget_config {
    *  the user's sites are initialised), e.g. a T-pose or the first second of motion. */
   uint32_t calibration_frames;
   uint32_t iterations;          /**< Gauss-Newton iterations per frame */
-  int32_t contacts;             /**< non-zero: hands of different users that come close meet */
+  comocap_bool32 contacts;      /**< non-zero: hands of different users that come close meet */
   double contact_distance;      /**< m: hands this close are in full contact */
   double release_distance;      /**< m: and from here on not at all */
 } comocap_retarget_config;
@@ -148,7 +140,8 @@ typedef struct comocap_retarget_config {
  *  "left_ankle", "right_ankle"; or a name ending in "/" and one of these, as the simulator's
  *  "A/head") with the default placement's offsets (docs/retargeting.md); comocap_retarget_set_site()
  *  places one differently.
- *  config NULL: the defaults. Errors on the tracker's last error: CONFIG_INVALID, STRUCTURE_TYPE. */
+ *  config NULL: the defaults. Errors (the details in comocap_thread_last_error()): HANDLE_INVALID,
+ *  CONFIG_INVALID, STRUCTURE_TYPE, OUT_OF_MEMORY. */
 COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker, const comocap_retarget_config* config,
                                                    comocap_retarget* out_retarget);
 /** Destroys it, unbinding its avatars (they keep their last pose); NULL or any invalid handle is
@@ -191,10 +184,13 @@ COMOCAP_API comocap_result comocap_retarget_bind(comocap_retarget retarget, como
  *  starts again with the next update (the only state a failed call changes). */
 COMOCAP_API comocap_result comocap_retarget_update(comocap_retarget retarget);
 
-/** A bound user's solved joint positions in the room (3 doubles per comocap_human_bone, the
- *  upper chest reported at the chest), for diagnostics. Errors: UNKNOWN_ID, NOT_CALIBRATED. */
+/** A bound user's solved joint positions in the room, for diagnostics: 3 doubles per
+ *  comocap_human_bone in enum order (COMOCAP_BONE_COUNT joints; the upper chest reported at the
+ *  chest). Two-call idiom on the joint count: capacity (in joints) 0 writes *out_count only.
+ *  Errors: UNKNOWN_ID, NOT_CALIBRATED, SIZE_INSUFFICIENT, INVALID_ARGUMENT. */
 COMOCAP_API comocap_result comocap_retarget_get_joint_positions(comocap_retarget retarget, uint32_t user_id,
-                                                                double out_positions[COMOCAP_BONE_COUNT * 3]);
+                                                                uint32_t capacity, uint32_t* out_count,
+                                                                double* out_positions);
 
 #ifdef __cplusplus
 } /* extern "C" */

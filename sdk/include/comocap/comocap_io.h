@@ -29,14 +29,6 @@
 extern "C" {
 #endif
 
-/** The type tag of comocap_source_config. */
-#define COMOCAP_TYPE_SOURCE_CONFIG ((comocap_structure_type)200)
-/** The type tag of comocap_sender_stats. */
-#define COMOCAP_TYPE_SENDER_STATS ((comocap_structure_type)201)
-/** The type tag of comocap_source_totals. */
-#define COMOCAP_TYPE_SOURCE_TOTALS ((comocap_structure_type)202)
-/** The type tag of comocap_recorder_config. */
-#define COMOCAP_TYPE_RECORDER_CONFIG ((comocap_structure_type)203)
 
 /** The wire/recording format version this library reads and writes. */
 #define COMOCAP_WIRE_FORMAT_VERSION 1u
@@ -67,7 +59,7 @@ typedef struct comocap_source_config {
   uint32_t queue_capacity;     /**< records between producer and engine, >= 1636 (one full datagram) */
   uint32_t reorder_capacity;   /**< records held for ordering; when full the oldest is applied early */
   comocap_apply_mode apply_mode; /**< how records reach the attached tracker */
-  int32_t realtime;            /**< file sources: release records at the pace of their timestamps */
+  comocap_bool32 realtime;     /**< file sources: release records at the pace of their timestamps */
   const uint32_t* senders;     /**< known sender ids (copied); NULL/0 = any, up to 1024 distinct */
   uint32_t sender_count;       /**< number of ids in senders */
 } comocap_source_config;
@@ -115,12 +107,9 @@ typedef struct comocap_source_totals {
  *  "push:" makes a source fed only by the push calls. config may be NULL for the defaults.
  *  Errors: ADDRESS, NETWORK, FILE_IO, FORMAT_MAGIC, FORMAT_VERSION, PARSE, TRUNCATED,
  *  CONFIG_INVALID, STRUCTURE_TYPE, DUPLICATE_ID (a sender listed twice). Details of a failed
- *  create: comocap_io_last_create_error(). Any thread. */
+ *  create: comocap_thread_last_error(). Any thread. */
 COMOCAP_API comocap_result comocap_source_create(const char* url, const comocap_source_config* config,
                                                  comocap_source* out_source);
-/** The message of the last failed comocap_source_create / comocap_recorder_create on the calling
- *  thread ("" if none). Thread-local storage, valid until the next create on that thread. */
-COMOCAP_API const char* comocap_io_last_create_error(void);
 /** Stops the network thread (within about 20 ms) and frees the source; NULL or any invalid handle
  *  is a no-op. Records still queued or held are discarded (call comocap_source_finish first to
  *  apply them). */
@@ -142,8 +131,8 @@ COMOCAP_API comocap_result comocap_source_drain(comocap_source source, uint32_t 
 /** Engine side, end of a stream: drains and applies everything held for ordering. */
 COMOCAP_API comocap_result comocap_source_finish(comocap_source source, uint32_t* out_applied);
 /** Waits up to timeout_s for queued records (for an engine-side feeder thread). *out_ready (may be
- *  NULL) is 1 when records are queued. Any thread. */
-COMOCAP_API comocap_result comocap_source_wait(comocap_source source, double timeout_s, int32_t* out_ready);
+ *  NULL) is COMOCAP_TRUE when records are queued. Any thread. */
+COMOCAP_API comocap_result comocap_source_wait(comocap_source source, double timeout_s, comocap_bool32* out_ready);
 
 /** Producer side, any thread: decodes one datagram in the wire format and queues its records.
  *  Errors (counted as malformed, nothing queued): TRUNCATED, PARSE (oversized, inconsistent),
@@ -174,13 +163,14 @@ typedef struct comocap_recorder_config {
   const void* next;            /**< extension chain: NULL (no extension is defined yet) */
   double flush_period;         /**< s between chunk writes; a crash loses at most this much, [0, 3600] */
   uint32_t max_chunk_records;  /**< a chunk is written when it holds this many records */
-  int32_t sync;                /**< fdatasync after each chunk (survives power loss; slower) */
+  comocap_bool32 sync;         /**< fdatasync after each chunk (survives power loss; slower) */
 } comocap_recorder_config;
 /** Initialises a comocap_recorder_config: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RECORDER_CONFIG_INIT {COMOCAP_TYPE_RECORDER_CONFIG, NULL, 0.1, 8192u, 0}
 
 /** Creates (truncates) a recording file and writes the rig into it. config may be NULL.
- *  Errors: FILE_IO, CONFIG_INVALID, STRUCTURE_TYPE, HANDLE_INVALID. Any thread. */
+ *  Errors: FILE_IO, CONFIG_INVALID, STRUCTURE_TYPE, HANDLE_INVALID; the details in
+ *  comocap_thread_last_error(). Any thread. */
 COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig rig,
                                                    const comocap_recorder_config* config,
                                                    comocap_recorder* out_recorder);
@@ -205,7 +195,8 @@ COMOCAP_API comocap_result comocap_source_set_recorder(comocap_source source, co
 
 /** Encodes records as one datagram (sender, sequence) into buffer. *out_size receives the size;
  *  with a too-small capacity it is set and SIZE_INSUFFICIENT returned. At most 1636 records.
- *  Errors: INVALID_ARGUMENT, STRUCTURE_TYPE, NOT_FINITE. Any thread. */
+ *  Errors (the details in comocap_thread_last_error()): INVALID_ARGUMENT, STRUCTURE_TYPE,
+ *  NOT_FINITE. Any thread. */
 COMOCAP_API comocap_result comocap_encode_ranges(uint32_t sender, uint32_t sequence,
                                                  const comocap_range_measurement* ranges, uint32_t count,
                                                  void* buffer, size_t capacity, size_t* out_size);

@@ -9,7 +9,7 @@
  *
  * Shaders: the renderer compiles GLSL sources (avatar, floor and overlay, .vert and .frag) read
  * at run time from the first of:
- *   1. comocap_renderer_create_info::shader_dir, when not NULL (that directory only);
+ *   1. comocap_renderer_config::shader_dir, when not NULL (that directory only);
  *   2. the COMOCAP_SHADER_DIR environment variable, when set and not empty (that directory only);
  *   3. <dir of libcomocap_render.so>/../share/comocap/shaders: where `cmake --install` puts them
  *      (precisely: the install datadir relative to the install libdir), so a moved install works;
@@ -33,13 +33,10 @@
 extern "C" {
 #endif
 
-#define COMOCAP_TYPE_RENDERER_CREATE_INFO ((comocap_structure_type)400)
-#define COMOCAP_TYPE_RENDER_AVATAR_INFO ((comocap_structure_type)401)
-#define COMOCAP_TYPE_RENDER_FRAME_INFO ((comocap_structure_type)402)
-
 /** A renderer with its own GL context and framebuffer. */
 typedef struct comocap_renderer_T* comocap_renderer;
 
+/** Where a renderer draws. */
 typedef enum comocap_render_target {
   COMOCAP_RENDER_OFFSCREEN = 0, /**< OSMesa, no display needed */
   COMOCAP_RENDER_WINDOW = 1,    /**< a GLFW window (needs a display) */
@@ -47,8 +44,8 @@ typedef enum comocap_render_target {
 } comocap_render_target;
 
 /** How to create a renderer (comocap_renderer_create). */
-typedef struct comocap_renderer_create_info {
-  comocap_structure_type type;  /**< COMOCAP_TYPE_RENDERER_CREATE_INFO */
+typedef struct comocap_renderer_config {
+  comocap_structure_type type;  /**< COMOCAP_TYPE_RENDERER_CONFIG */
   const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   comocap_render_target target; /**< off-screen (OSMesa) or a window */
   int32_t width;                /**< framebuffer pixels, 1..8192 */
@@ -57,18 +54,18 @@ typedef struct comocap_renderer_create_info {
   const char* shader_dir;       /**< NULL = look up (see "Shaders" above); else this directory only */
   uint32_t max_markers;         /**< overlay transceivers per frame */
   uint32_t max_links;           /**< overlay measurement links per frame */
-} comocap_renderer_create_info;
-#define COMOCAP_RENDERER_CREATE_INFO_INIT \
-  {COMOCAP_TYPE_RENDERER_CREATE_INFO, NULL, COMOCAP_RENDER_OFFSCREEN, 512, 512, NULL, NULL, 1024u, 8192u}
+} comocap_renderer_config;
+/** Initialises a comocap_renderer_config: its type tag, next = NULL and the defaults (off-screen,
+ *  512 x 512, the shader lookup, 1024 markers, 8192 links). */
+#define COMOCAP_RENDERER_CONFIG_INIT \
+  {COMOCAP_TYPE_RENDERER_CONFIG, NULL, COMOCAP_RENDER_OFFSCREEN, 512, 512, NULL, NULL, 1024u, 8192u}
 
-/** Creates a renderer. Any thread (which then owns it). On failure *out_renderer is NULL and, if
- *  error_message is not NULL, the reason is written there (truncated to error_capacity).
- *  Errors: INVALID_ARGUMENT (a size outside 1..8192, zero capacities), STRUCTURE_TYPE,
+/** Creates a renderer. Any thread (which then owns it). On failure *out_renderer is NULL and
+ *  comocap_thread_last_error() gives the reason. Errors: INVALID_ARGUMENT (a size outside 1..8192, zero capacities), STRUCTURE_TYPE,
  *  GL_CONTEXT (no OSMesa / no display / no GL 3.3 core), SHADER, FILE_IO (no shader directory
  *  found, or one missing a file: the message names the directories tried). */
-COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create_info* info,
-                                                   comocap_renderer* out_renderer,
-                                                   char* error_message, size_t error_capacity);
+COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_config* config,
+                                                   comocap_renderer* out_renderer);
 /** Destroys it and its context; NULL or any invalid handle is a no-op. */
 COMOCAP_API void comocap_renderer_destroy(comocap_renderer renderer);
 /** The last error's message, owned by the renderer, valid until its next call. */
@@ -84,6 +81,7 @@ typedef struct comocap_render_avatar_info {
   const char* path;
   float tint[4];                /**< RGBA multiplier; {1,1,1,1} = the file's colours */
 } comocap_render_avatar_info;
+/** Initialises a comocap_render_avatar_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RENDER_AVATAR_INFO_INIT {COMOCAP_TYPE_RENDER_AVATAR_INFO, NULL, NULL, NULL, {1, 1, 1, 1}}
 
 /** The directory the renderer's shaders were read from (the lookup's answer, see "Shaders"
@@ -97,6 +95,7 @@ COMOCAP_API comocap_result comocap_renderer_get_shader_dir(comocap_renderer rend
 COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer renderer, const comocap_render_avatar_info* info,
                                                        uint32_t* out_index);
 
+/** The camera presets of a frame. */
 typedef enum comocap_render_camera {
   COMOCAP_RENDER_CAMERA_FRONT = 0,   /**< from +Z towards focus */
   COMOCAP_RENDER_CAMERA_SIDE = 1,    /**< from +X */
@@ -105,15 +104,17 @@ typedef enum comocap_render_camera {
   COMOCAP_RENDER_CAMERA_MAX_ENUM = 0x7FFFFFFF
 } comocap_render_camera;
 
-/** An overlay transceiver: a sphere, and its 3-sigma ellipsoid when covariance is not zero. */
+/** An overlay transceiver: a sphere, and its 3-sigma ellipsoid when covariance is not zero. An
+ *  element of comocap_render_frame_info::markers (plain data: no type tag). */
 typedef struct comocap_render_marker {
   float position[3];    /**< room frame, m */
   float covariance[9];  /**< m^2, row-major; all zero: no ellipsoid */
   uint32_t user;        /**< index colouring body transceivers per user */
-  int32_t environment;  /**< non-zero: a room-fixed transceiver, drawn grey */
+  comocap_bool32 environment; /**< non-zero: a room-fixed transceiver, drawn grey */
 } comocap_render_marker;
 
-/** An overlay measurement link. kind: 0 environment, 1 intra-user, 2 inter-user. */
+/** An overlay measurement link. kind: 0 environment, 1 intra-user, 2 inter-user. An element of
+ *  comocap_render_frame_info::links (plain data: no type tag). */
 typedef struct comocap_render_link {
   float from[3];        /**< one end, room frame, m */
   float to[3];          /**< the other end, room frame, m */
@@ -128,15 +129,16 @@ typedef struct comocap_render_frame_info {
   float focus[3];               /**< what the camera looks at (m) */
   float extent;                 /**< m that must fit in the vertical field of view */
   float across[3];              /**< CONTACT: horizontal view direction; ignored otherwise */
-  /** Per added avatar (in add order): draw it when non-zero. NULL: draw all. */
-  const uint8_t* visible;
+  /** Per added avatar (in add order): draw it when true (non-zero). NULL: draw all. */
+  const comocap_bool32* visible;
   uint32_t visible_count;       /**< entries of visible: the avatar count (0 with NULL) */
   const comocap_render_marker* markers; /**< overlay transceivers; NULL when marker_count is 0 */
-  uint32_t marker_count;        /**< at most comocap_renderer_create_info::max_markers */
+  uint32_t marker_count;        /**< at most comocap_renderer_config::max_markers */
   const comocap_render_link* links;     /**< overlay measurement links; NULL when link_count is 0 */
-  uint32_t link_count;          /**< at most comocap_renderer_create_info::max_links */
-  int32_t floor;                /**< non-zero: draw the floor grid */
+  uint32_t link_count;          /**< at most comocap_renderer_config::max_links */
+  comocap_bool32 floor;         /**< non-zero: draw the floor grid */
 } comocap_render_frame_info;
+/** Initialises a comocap_render_frame_info: its type tag, next = NULL and the defaults. */
 #define COMOCAP_RENDER_FRAME_INFO_INIT                                                              \
   {COMOCAP_TYPE_RENDER_FRAME_INFO, NULL, COMOCAP_RENDER_CAMERA_FRONT, {0, 0.9f, 0}, 2.2f, {0, 0, 1}, \
    NULL, 0u, NULL, 0u, NULL, 0u, 1}
@@ -151,20 +153,21 @@ COMOCAP_API comocap_result comocap_renderer_draw(comocap_renderer renderer, cons
 COMOCAP_API comocap_result comocap_renderer_read_pixels(comocap_renderer renderer, uint32_t capacity,
                                                         uint32_t* out_size, uint8_t* out_pixels);
 /** Writes RGBA8 pixels (e.g. from read_pixels, or several frames laid side by side) as a PNG.
- *  Any thread; no renderer needed. Errors: INVALID_ARGUMENT (NULL, sizes outside 1..16384),
- *  IMAGE (cannot be written; the message, if error_message is not NULL, names the file). */
+ *  Any thread; no renderer needed. Errors (the details in comocap_thread_last_error()):
+ *  INVALID_ARGUMENT (NULL, sizes outside 1..16384), IMAGE (cannot be written; the message names
+ *  the file). */
 COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t width, int32_t height,
-                                                    const uint8_t* rgba, char* error_message,
-                                                    size_t error_capacity);
+                                                    const uint8_t* rgba);
 
 /* Window targets only (CALL_ORDER on an off-screen renderer). */
 /** Shows the last frame scaled to the window, swaps and polls events. */
 COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer renderer);
-/** Non-zero once the user asked to close the window. */
-COMOCAP_API int32_t comocap_renderer_should_close(comocap_renderer renderer);
+/** COMOCAP_TRUE once the user asked to close the window. */
+COMOCAP_API comocap_bool32 comocap_renderer_should_close(comocap_renderer renderer);
 /** Keys pressed since the last call, oldest first (GLFW key codes: 32 space, 262 right arrow,
- *  letters as upper-case ASCII; 256 escape). Two-call idiom is not used: at most capacity keys are
- *  returned and the rest stay queued. */
+ *  letters as upper-case ASCII; 256 escape). Two-call idiom: capacity 0 writes the number queued
+ *  to *out_count and takes none; a non-zero capacity below it gives SIZE_INSUFFICIENT (nothing
+ *  taken); otherwise every queued key is returned and the queue emptied. */
 COMOCAP_API comocap_result comocap_renderer_poll_keys(comocap_renderer renderer, uint32_t capacity,
                                                       uint32_t* out_count, int32_t* out_keys);
 

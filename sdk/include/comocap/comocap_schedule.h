@@ -21,14 +21,11 @@ extern "C" {
  * Transmitter scheduling
  * ------------------------------------------------------------------------------------------- */
 
-/** The type tag of comocap_schedule_request (the next free value of the core range). */
-#define COMOCAP_TYPE_SCHEDULE_REQUEST ((comocap_structure_type)10)
-
 /** A scheduler made for one tracker. It reads the tracker's estimates at each
  *  comocap_scheduler_choose() call; it holds workspaces sized for the tracker's rig. */
 typedef struct comocap_scheduler_T* comocap_scheduler;
 
-/** How the terms of one firing's receivers add up (comocap_schedule_request::gain_model). */
+/** How the terms of one firing's receivers add up (comocap_schedule_info::gain_model). */
 typedef enum comocap_schedule_gain_model {
   /** The chain rule within a firing: each receiver's term sees the transmitter's uncertainty
    *  after the receivers before it. The default: closest to the exact joint gain. */
@@ -39,8 +36,8 @@ typedef enum comocap_schedule_gain_model {
 } comocap_schedule_gain_model;
 
 /** What to plan: how many slots, from which transmitters, at which range noise. */
-typedef struct comocap_schedule_request {
-  comocap_structure_type type;       /**< COMOCAP_TYPE_SCHEDULE_REQUEST */
+typedef struct comocap_schedule_info {
+  comocap_structure_type type;       /**< COMOCAP_TYPE_SCHEDULE_INFO */
   const void* next;                  /**< extension chain: NULL (no extension is defined yet) */
   const uint32_t* candidate_ids;     /**< transmitters to choose from (body or room), no repeats;
                                           NULL with candidate_count 0: every transceiver of the rig.
@@ -49,17 +46,17 @@ typedef struct comocap_schedule_request {
   uint32_t slots;                    /**< firings to plan, at least 1 (at most 1048576) */
   double range_sigma;                /**< range std. dev. (m) in [1e-6, 10]; 0 = the tracker's default */
   comocap_schedule_gain_model gain_model; /**< COMOCAP_SCHEDULE_GAIN_CHAIN by default */
-} comocap_schedule_request;
-/** Initialises a comocap_schedule_request: its type tag, next = NULL and the defaults (every
+} comocap_schedule_info;
+/** Initialises a comocap_schedule_info: its type tag, next = NULL and the defaults (every
  *  transceiver a candidate, one slot, the tracker's range sigma, the chain model). */
-#define COMOCAP_SCHEDULE_REQUEST_INIT \
-  {COMOCAP_TYPE_SCHEDULE_REQUEST, NULL, NULL, 0u, 1u, 0.0, COMOCAP_SCHEDULE_GAIN_CHAIN}
+#define COMOCAP_SCHEDULE_INFO_INIT \
+  {COMOCAP_TYPE_SCHEDULE_INFO, NULL, NULL, 0u, 1u, 0.0, COMOCAP_SCHEDULE_GAIN_CHAIN}
 
 /** Creates a scheduler for `tracker`; *out_scheduler receives the handle (NULL on failure). All
  *  its workspaces are allocated here. The tracker must outlive the scheduler: destroy the
  *  scheduler first. Threads: not concurrently with other calls on `tracker`. Errors:
  *  INVALID_ARGUMENT (out_scheduler NULL), HANDLE_INVALID (tracker), OUT_OF_MEMORY; the details go
- *  to comocap_tracker_last_error(). */
+ *  to comocap_thread_last_error(). */
 COMOCAP_API comocap_result comocap_scheduler_create(comocap_tracker tracker, comocap_scheduler* out_scheduler);
 
 /** Destroys a scheduler; NULL (or any handle that is not a live scheduler) is a no-op. The
@@ -70,13 +67,13 @@ COMOCAP_API void comocap_scheduler_destroy(comocap_scheduler scheduler);
  *  valid until its next call or its destruction. */
 COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler);
 
-/** Plans request->slots firings, in firing order: out_ids[i] is the transmitter of slot i and
+/** Plans info->slots firings, in firing order: out_ids[i] is the transmitter of slot i and
  *  out_gains[i] (may be NULL) its expected information gain in nats, given the tracker's current
  *  estimates and the firings planned before it. A transmitter can appear more than once.
  *
- *  Two-call idiom on the slot count: with capacity 0, only *out_count (= request->slots) is
+ *  Two-call idiom on the slot count: with capacity 0, only *out_count (= info->slots) is
  *  written; a non-zero capacity below it gives SIZE_INSUFFICIENT and writes *out_count.
- *  request NULL means COMOCAP_SCHEDULE_REQUEST_INIT. The tracker is only read; the call allocates
+ *  info NULL means COMOCAP_SCHEDULE_INFO_INIT. The tracker is only read; the call allocates
  *  no memory. On an error nothing but *out_count (SIZE_INSUFFICIENT) is written.
  *
  *  Threads: not concurrently with calls on this scheduler or on its tracker (the tracker must
@@ -87,7 +84,7 @@ COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler
  *  candidate the rig does not have), DUPLICATE_ID (a candidate twice), NOT_FINITE /
  *  SIGMA_INVALID (range_sigma), SIZE_INSUFFICIENT. */
 COMOCAP_API comocap_result comocap_scheduler_choose(comocap_scheduler scheduler,
-                                                    const comocap_schedule_request* request,
+                                                    const comocap_schedule_info* info,
                                                     uint32_t capacity, uint32_t* out_count,
                                                     uint32_t* out_ids, double* out_gains);
 

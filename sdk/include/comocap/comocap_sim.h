@@ -18,12 +18,6 @@
 extern "C" {
 #endif
 
-/** The type tag of comocap_sim_options. */
-#define COMOCAP_TYPE_SIM_OPTIONS ((comocap_structure_type)100)
-/** The type tag of comocap_sim_info. */
-#define COMOCAP_TYPE_SIM_INFO ((comocap_structure_type)101)
-/** The type tag of comocap_sim_truth. */
-#define COMOCAP_TYPE_SIM_TRUTH ((comocap_structure_type)102)
 
 /** A simulated scenario: motion, placement, layout and measurement model, stepped by cycles. */
 typedef struct comocap_sim_scenario_T* comocap_sim_scenario;
@@ -39,8 +33,8 @@ typedef enum comocap_sim_timing {
 } comocap_sim_timing;
 
 /** Options of a simulated scenario (comocap_sim_scenario_create). */
-typedef struct comocap_sim_options {
-  comocap_structure_type type;  /**< COMOCAP_TYPE_SIM_OPTIONS */
+typedef struct comocap_sim_config {
+  comocap_structure_type type;  /**< COMOCAP_TYPE_SIM_CONFIG */
   const void* next;             /**< extension chain: NULL (no extension is defined yet) */
   const char* layout;           /**< "paper2", "room4", "room8" or a JSON file; NULL = "room4" */
   const char* placement_path;   /**< BVH input: a JSON placement file; NULL = the built-in 13 */
@@ -53,13 +47,13 @@ typedef struct comocap_sim_options {
   double nlos_probability;      /**< chance of a non-line-of-sight range (always longer) */
   double nlos_mean_excess;      /**< mean excess length of an NLOS range (m), exponential */
   double dropout_probability;   /**< chance that a range is lost */
-  int32_t paper_occlusion;      /**< non-zero: three of the four environment-reference links dropped */
-  int32_t body_occlusion;       /**< non-zero: links through a body (bone capsules) dropped (BVH only) */
-  int32_t headset;              /**< non-zero: 90 Hz, 1 mm position fixes of each "head" transceiver */
-} comocap_sim_options;
-/** Initialises a comocap_sim_options: its type tag, next = NULL and the defaults. */
-#define COMOCAP_SIM_OPTIONS_INIT                                                          \
-  {COMOCAP_TYPE_SIM_OPTIONS, NULL, NULL, NULL, 120.0, 0.002, 1u, 0.12,                    \
+  comocap_bool32 paper_occlusion; /**< non-zero: three of the four environment-reference links dropped */
+  comocap_bool32 body_occlusion; /**< non-zero: links through a body (bone capsules) dropped (BVH only) */
+  comocap_bool32 headset;       /**< non-zero: 90 Hz, 1 mm position fixes of each "head" transceiver */
+} comocap_sim_config;
+/** Initialises a comocap_sim_config: its type tag, next = NULL and the defaults. */
+#define COMOCAP_SIM_CONFIG_INIT                                                          \
+  {COMOCAP_TYPE_SIM_CONFIG, NULL, NULL, NULL, 120.0, 0.002, 1u, 0.12,                    \
    COMOCAP_SIM_TIMING_ALL_PAIRS, 343.0, 0.0, 0.1, 0.0, 0, 0, 0}
 
 /** What a scenario holds: counts, cycles, rate, duration and alignment. */
@@ -91,21 +85,18 @@ typedef struct comocap_sim_truth {
 #define COMOCAP_SIM_TRUTH_INIT {COMOCAP_TYPE_SIM_TRUTH, NULL, 0u, 0u, {0, 0, 0}}
 
 /** Creates a scenario from two BVH files (person A and B, CMU units: 1 unit = 1/0.45 inch; frame
- *  0, the converter's T-pose, is skipped). options may be NULL for the defaults. On failure
- *  *out_scenario is NULL and, if error_message is not NULL, up to error_capacity bytes of the
- *  reason (file, line and problem; NUL-terminated) are written there.
- *  Errors: INVALID_ARGUMENT, STRUCTURE_TYPE, FILE_IO, PARSE, TRUNCATED, NO_ENVIRONMENT,
+ *  0, the converter's T-pose, is skipped). config may be NULL for the defaults. On failure
+ *  *out_scenario is NULL and comocap_thread_last_error() gives the reason (file, line and
+ *  problem). Errors: INVALID_ARGUMENT, STRUCTURE_TYPE, FILE_IO, PARSE, TRUNCATED, NO_ENVIRONMENT,
  *  OUT_OF_MEMORY. Any thread. */
 COMOCAP_API comocap_result comocap_sim_scenario_create_bvh(const char* bvh_a, const char* bvh_b,
-                                                           const comocap_sim_options* options,
-                                                           comocap_sim_scenario* out_scenario,
-                                                           char* error_message, size_t error_capacity);
+                                                           const comocap_sim_config* config,
+                                                           comocap_sim_scenario* out_scenario);
 /** The same from a CSV "time_s,user,transceiver,x,y,z" (docs/simulator.md). No alignment, no
- *  body occlusion (there is no skeleton). */
+ *  body occlusion (there is no skeleton). Any thread. */
 COMOCAP_API comocap_result comocap_sim_scenario_create_csv(const char* csv_path,
-                                                           const comocap_sim_options* options,
-                                                           comocap_sim_scenario* out_scenario,
-                                                           char* error_message, size_t error_capacity);
+                                                           const comocap_sim_config* config,
+                                                           comocap_sim_scenario* out_scenario);
 /** Destroys a scenario; NULL or any invalid handle is a no-op. */
 COMOCAP_API void comocap_sim_scenario_destroy(comocap_sim_scenario scenario);
 /** The details of the last failed call on this scenario, or "". Valid until the next call on it. */

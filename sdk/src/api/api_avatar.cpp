@@ -126,11 +126,11 @@ extern "C" {
 /* ---- avatars -------------------------------------------------------------------------------- */
 
 COMOCAP_API comocap_result comocap_avatar_create(comocap_avatar* out_avatar) {
-  if (out_avatar == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_avatar = nullptr;
-  return guard(nullptr, [&] {
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_avatar == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_avatar is NULL");
+    *out_avatar = nullptr;
     *out_avatar = publish(std::make_unique<AvatarObject>());
-    return *out_avatar ? COMOCAP_SUCCESS : COMOCAP_ERROR_OUT_OF_MEMORY;
+    return *out_avatar ? slot.ok() : slot.fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
   });
 }
 
@@ -289,29 +289,29 @@ COMOCAP_API comocap_result comocap_avatar_get_skinning_matrices(comocap_avatar a
 
 COMOCAP_API comocap_result comocap_retarget_create(comocap_tracker tracker_h, const comocap_retarget_config* config,
                                                    comocap_retarget* out) {
-  if (out == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out = nullptr;
-  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
-  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
-  return guard(tracker, [&] {
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_retarget is NULL");
+    *out = nullptr;
+    TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+    if (tracker == nullptr) return slot.fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<TrackerObject>(tracker_h));
     const comocap_retarget_config defaults = COMOCAP_RETARGET_CONFIG_INIT;
     const comocap_retarget_config& c = config ? *config : defaults;
-    if (c.type != COMOCAP_TYPE_RETARGET_CONFIG) return bad_type(tracker, "comocap_retarget_config");
+    if (c.type != COMOCAP_TYPE_RETARGET_CONFIG) return bad_type(&slot, "comocap_retarget_config");
     retarget::ContactConfig contacts;
     contacts.enabled = c.contacts != 0;
     contacts.contact_distance = c.contact_distance;
     contacts.release_distance = c.release_distance;
     Status s = contacts.validate();
-    if (!s) return tracker->fail(s);
+    if (!s) return slot.fail(s);
     if (c.calibration_frames < 1 || c.calibration_frames > 10000 || c.iterations < 1 || c.iterations > 100)
-      return tracker->fail(COMOCAP_ERROR_CONFIG_INVALID, "retarget: calibration_frames must be 1..10000 and iterations 1..100");
+      return slot.fail(COMOCAP_ERROR_CONFIG_INVALID, "retarget: calibration_frames must be 1..10000 and iterations 1..100");
     auto r = std::make_unique<RetargetObject>();
     r->tracker = tracker_h;
     r->config = c;
     r->room.set_contact_config(contacts);
     *out = publish(std::move(r));
-    if (*out == nullptr) return tracker->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
-    return tracker->ok();
+    if (*out == nullptr) return slot.fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
+    return slot.ok();
   });
 }
 
@@ -456,15 +456,24 @@ COMOCAP_API comocap_result comocap_retarget_update(comocap_retarget r_h) {
   });
 }
 
-COMOCAP_API comocap_result comocap_retarget_get_joint_positions(comocap_retarget r_h, uint32_t user_id, double out[COMOCAP_BONE_COUNT * 3]) {
+COMOCAP_API comocap_result comocap_retarget_get_joint_positions(comocap_retarget r_h, uint32_t user_id,
+                                                                uint32_t capacity, uint32_t* out_count,
+                                                                double* out) {
   RetargetObject* r = resolve<RetargetObject>(r_h);
   if (r == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(r, [&] {
-    if (out == nullptr) return r->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_positions is NULL");
+    if (out_count == nullptr) return r->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_count is NULL");
     auto user = std::find_if(r->users.begin(), r->users.end(), [&](const auto& u) { return u.user_id == user_id; });
     if (user == r->users.end()) return r->fail(COMOCAP_ERROR_UNKNOWN_ID, "user " + std::to_string(user_id) + " is not bound");
     const retarget::PersonSolver& p = r->room.person(user->person);
     if (!p.calibrated()) return r->fail(COMOCAP_ERROR_NOT_CALIBRATED, "user " + std::to_string(user_id) + " is still calibrating");
+    *out_count = COMOCAP_BONE_COUNT;
+    if (capacity == 0) return r->ok();
+    if (capacity < COMOCAP_BONE_COUNT) {
+      return r->fail(COMOCAP_ERROR_SIZE_INSUFFICIENT,
+                     "capacity " + std::to_string(capacity) + " < " + std::to_string(COMOCAP_BONE_COUNT) + " joints");
+    }
+    if (out == nullptr) return r->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_positions is NULL");
     for (int b = 0; b < COMOCAP_BONE_COUNT; ++b) {
       int j = retarget::joint_for_bone(static_cast<avatar::HumanBone>(b));
       if (j < 0) j = retarget::kChest;

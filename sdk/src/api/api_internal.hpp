@@ -14,6 +14,12 @@
 #include "core/status.hpp"
 #include "filter/tracker.hpp"
 
+// Not a published API (comocap.h: only what the headers declare is): the writer of the calling
+// thread's message slot that comocap_thread_last_error() reads. libcomocap owns the slot;
+// libcomocap_render, a separate library, writes it through this exported function so that a user
+// reads one slot for both.
+extern "C" COMOCAP_API void comocap_internal_set_thread_error(const char* message);
+
 namespace comocap::api {
 
 // Every object behind a handle derives from HandleBase and names its kind and public handle type:
@@ -97,6 +103,22 @@ comocap_result guard(HandleBase* owner, F&& body) noexcept {
     if (owner) owner->last_error = "internal error";
     return COMOCAP_ERROR_RUNTIME_FAILURE;
   }
+}
+
+// A create, or a call that takes no handle: body(slot) reports through `slot` as calls on a
+// handle do through their object; the outcome's message ("" on success) then goes to the calling
+// thread's slot (comocap_thread_last_error), the one way such calls report their details.
+template <typename F>
+comocap_result thread_call(F&& body) noexcept {
+  HandleBase slot;
+  const comocap_result r = guard(&slot, [&] { return body(slot); });
+  if (COMOCAP_FAILED(r)) {
+    comocap_internal_set_thread_error(slot.last_error.empty() ? comocap_result_to_string(r)
+                                                              : slot.last_error.c_str());
+  } else {
+    comocap_internal_set_thread_error("");
+  }
+  return r;
 }
 
 // Copies 3x3 / 3-vectors between Eigen and the API's row-major arrays.

@@ -35,12 +35,8 @@ struct SourceObject : comocap::api::HandleBase {
   // The producer side may run on other threads: its own messages stay out of last_error.
 };
 
-thread_local std::string g_create_error;
-
-comocap_result create_failed(const Status& s) {
-  g_create_error = s.message();
-  return s.code();
-}
+// A failed create (or a call without a handle): its message goes to the calling thread's slot.
+comocap_result create_failed(comocap::api::HandleBase& slot, const Status& s) { return slot.fail(s); }
 
 bool to_range(const comocap_range_measurement& in, comocap::RangeMeasurement* out) {
   if (in.type != COMOCAP_TYPE_RANGE_MEASUREMENT) return false;
@@ -95,25 +91,22 @@ comocap_result engine_side(SourceObject* source) {
 
 extern "C" {
 
-COMOCAP_API const char* comocap_io_last_create_error(void) { return g_create_error.c_str(); }
-
 COMOCAP_API comocap_result comocap_source_create(const char* url, const comocap_source_config* config,
                                                  comocap_source* out_source) {
-  if (out_source == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_source = nullptr;
-  g_create_error.clear();
-  return guard(nullptr, [&] {
-    if (url == nullptr) return create_failed({COMOCAP_ERROR_INVALID_ARGUMENT, "url is NULL"});
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_source == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_source is NULL");
+    *out_source = nullptr;
+    if (url == nullptr) return create_failed(slot, {COMOCAP_ERROR_INVALID_ARGUMENT, "url is NULL"});
     const comocap_source_config defaults = COMOCAP_SOURCE_CONFIG_INIT;
     const comocap_source_config& c = config ? *config : defaults;
     if (c.type != COMOCAP_TYPE_SOURCE_CONFIG) {
-      return create_failed({COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_source_config: wrong structure type tag"});
+      return create_failed(slot, {COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_source_config: wrong structure type tag"});
     }
     if (c.apply_mode != COMOCAP_APPLY_STEPPED && c.apply_mode != COMOCAP_APPLY_PUSH) {
-      return create_failed({COMOCAP_ERROR_CONFIG_INVALID, "apply_mode must be STEPPED or PUSH"});
+      return create_failed(slot, {COMOCAP_ERROR_CONFIG_INVALID, "apply_mode must be STEPPED or PUSH"});
     }
     if (c.sender_count > 0 && c.senders == nullptr) {
-      return create_failed({COMOCAP_ERROR_INVALID_ARGUMENT, "senders is NULL with sender_count > 0"});
+      return create_failed(slot, {COMOCAP_ERROR_INVALID_ARGUMENT, "senders is NULL with sender_count > 0"});
     }
     io::SourceConfig sc;
     sc.ingest.reorder_window = c.reorder_window;
@@ -125,10 +118,10 @@ COMOCAP_API comocap_result comocap_source_create(const char* url, const comocap_
     auto object = std::make_unique<SourceObject>();
     const std::string u(url);
     Status s = u == "push:" ? io::Source::create_push(sc, &object->source) : io::Source::create(u, sc, &object->source);
-    if (!s) return create_failed(s);
+    if (!s) return create_failed(slot, s);
     *out_source = publish(std::move(object));  // a full table: the source (and its thread) is stopped
-    if (*out_source == nullptr) return create_failed({COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull});
-    return COMOCAP_SUCCESS;
+    if (*out_source == nullptr) return create_failed(slot, {COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull});
+    return slot.ok();
   });
 }
 
@@ -191,14 +184,14 @@ COMOCAP_API comocap_result comocap_source_finish(comocap_source source_h, uint32
   });
 }
 
-COMOCAP_API comocap_result comocap_source_wait(comocap_source source_h, double timeout_s, int32_t* out_ready) {
-  if (out_ready) *out_ready = 0;
+COMOCAP_API comocap_result comocap_source_wait(comocap_source source_h, double timeout_s, comocap_bool32* out_ready) {
+  if (out_ready) *out_ready = COMOCAP_FALSE;
   SourceObject* source = resolve<SourceObject>(source_h);
   if (source == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   if (!std::isfinite(timeout_s) || timeout_s < 0.0) return COMOCAP_ERROR_INVALID_ARGUMENT;
   return guard(nullptr, [&] {
     const bool ready = source->source->ingest().wait(timeout_s);
-    if (out_ready) *out_ready = ready ? 1 : 0;
+    if (out_ready) *out_ready = ready ? COMOCAP_TRUE : COMOCAP_FALSE;
     return COMOCAP_SUCCESS;
   });
 }
@@ -314,17 +307,16 @@ COMOCAP_API comocap_result comocap_source_set_recorder(comocap_source source_h, 
 COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig rig_h,
                                                    const comocap_recorder_config* config,
                                                    comocap_recorder* out_recorder) {
-  if (out_recorder == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_recorder = nullptr;
-  g_create_error.clear();
-  const RigObject* rig = resolve<RigObject>(rig_h);
-  return guard(nullptr, [&] {
-    if (rig == nullptr) return create_failed({COMOCAP_ERROR_HANDLE_INVALID, invalid_message<RigObject>(rig_h)});
-    if (path == nullptr) return create_failed({COMOCAP_ERROR_INVALID_ARGUMENT, "path is NULL"});
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_recorder == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_recorder is NULL");
+    *out_recorder = nullptr;
+    const RigObject* rig = resolve<RigObject>(rig_h);
+    if (rig == nullptr) return create_failed(slot, {COMOCAP_ERROR_HANDLE_INVALID, invalid_message<RigObject>(rig_h)});
+    if (path == nullptr) return create_failed(slot, {COMOCAP_ERROR_INVALID_ARGUMENT, "path is NULL"});
     const comocap_recorder_config defaults = COMOCAP_RECORDER_CONFIG_INIT;
     const comocap_recorder_config& c = config ? *config : defaults;
     if (c.type != COMOCAP_TYPE_RECORDER_CONFIG) {
-      return create_failed({COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_recorder_config: wrong structure type tag"});
+      return create_failed(slot, {COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_recorder_config: wrong structure type tag"});
     }
     io::RecorderConfig rc;
     rc.flush_period = c.flush_period;
@@ -332,10 +324,10 @@ COMOCAP_API comocap_result comocap_recorder_create(const char* path, comocap_rig
     rc.sync = c.sync != 0;
     auto object = std::make_unique<RecorderObject>();
     const Status s = io::RecordingWriter::create(path, rig->rig, rc, &object->writer);
-    if (!s) return create_failed(s);
+    if (!s) return create_failed(slot, s);
     *out_recorder = publish(std::move(object));
-    if (*out_recorder == nullptr) return create_failed({COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull});
-    return COMOCAP_SUCCESS;
+    if (*out_recorder == nullptr) return create_failed(slot, {COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull});
+    return slot.ok();
   });
 }
 
@@ -384,20 +376,26 @@ COMOCAP_API comocap_result comocap_recorder_get_counts(comocap_recorder recorder
 COMOCAP_API comocap_result comocap_encode_ranges(uint32_t sender, uint32_t sequence,
                                                  const comocap_range_measurement* ranges, uint32_t count,
                                                  void* buffer, size_t capacity, size_t* out_size) {
-  if (out_size == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_size = 0;
-  return guard(nullptr, [&] {
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_size == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_size is NULL");
+    *out_size = 0;
     const Status s = check_ranges(ranges, count);
-    if (!s) return s.code();
-    if (count > io::kMaxRecordsPerDatagram) return COMOCAP_ERROR_INVALID_ARGUMENT;
+    if (!s) return slot.fail(s);
+    if (count > io::kMaxRecordsPerDatagram) {
+      return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "more than " + std::to_string(io::kMaxRecordsPerDatagram) +
+                                                           " records for one datagram");
+    }
     const size_t need = io::kPacketOverhead + count * io::kRangeRecordBytes;
     *out_size = need;
-    if (capacity < need) return COMOCAP_ERROR_SIZE_INSUFFICIENT;
-    if (buffer == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
+    if (capacity < need) {
+      return slot.fail(COMOCAP_ERROR_SIZE_INSUFFICIENT, "capacity " + std::to_string(capacity) + " < " +
+                                                            std::to_string(need) + " bytes");
+    }
+    if (buffer == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "buffer is NULL");
     std::vector<comocap::RangeMeasurement> v(count);
     for (uint32_t i = 0; i < count; ++i) to_range(ranges[i], &v[i]);
     io::encode_ranges_into(sender, sequence, v.data(), count, static_cast<unsigned char*>(buffer), capacity);
-    return COMOCAP_SUCCESS;
+    return slot.ok();
   });
 }
 

@@ -23,18 +23,18 @@ struct SchedulerObject : comocap::api::HandleBase {
 }  // namespace
 
 COMOCAP_API comocap_result comocap_scheduler_create(comocap_tracker tracker_h, comocap_scheduler* out_scheduler) {
-  if (out_scheduler == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_scheduler = nullptr;
-  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
-  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
-  return guard(tracker, [&] {
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_scheduler == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_scheduler is NULL");
+    *out_scheduler = nullptr;
+    TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+    if (tracker == nullptr) return slot.fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<TrackerObject>(tracker_h));
     auto object = std::make_unique<SchedulerObject>();
     object->tracker = tracker_h;
     const comocap::Status s = filter::Scheduler::create(*tracker->tracker, &object->scheduler);
-    if (!s) return tracker->fail(s);
+    if (!s) return slot.fail(s);
     *out_scheduler = publish(std::move(object));
-    if (*out_scheduler == nullptr) return tracker->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
-    return tracker->ok();
+    if (*out_scheduler == nullptr) return slot.fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
+    return slot.ok();
   });
 }
 
@@ -46,7 +46,7 @@ COMOCAP_API const char* comocap_scheduler_last_error(comocap_scheduler scheduler
 }
 
 COMOCAP_API comocap_result comocap_scheduler_choose(comocap_scheduler scheduler_h,
-                                                    const comocap_schedule_request* request,
+                                                    const comocap_schedule_info* request,
                                                     uint32_t capacity, uint32_t* out_count,
                                                     uint32_t* out_ids, double* out_gains) {
   SchedulerObject* scheduler = resolve<SchedulerObject>(scheduler_h);
@@ -56,13 +56,13 @@ COMOCAP_API comocap_result comocap_scheduler_choose(comocap_scheduler scheduler_
       return scheduler->fail(COMOCAP_ERROR_HANDLE_INVALID, "the scheduler's tracker was destroyed");
     }
     if (out_count == nullptr) return scheduler->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_count is NULL");
-    const comocap_schedule_request defaults = COMOCAP_SCHEDULE_REQUEST_INIT;
-    const comocap_schedule_request& r = request ? *request : defaults;
-    if (r.type != COMOCAP_TYPE_SCHEDULE_REQUEST) {
-      return scheduler->fail(COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_schedule_request: wrong structure type tag");
+    const comocap_schedule_info defaults = COMOCAP_SCHEDULE_INFO_INIT;
+    const comocap_schedule_info& r = request ? *request : defaults;
+    if (r.type != COMOCAP_TYPE_SCHEDULE_INFO) {
+      return scheduler->fail(COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_schedule_info: wrong structure type tag");
     }
     if (r.gain_model != COMOCAP_SCHEDULE_GAIN_CHAIN && r.gain_model != COMOCAP_SCHEDULE_GAIN_SUM) {
-      return scheduler->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_schedule_request: unknown gain_model " +
+      return scheduler->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_schedule_info: unknown gain_model " +
                                                                  std::to_string(static_cast<int>(r.gain_model)));
     }
     filter::ScheduleRequest q;

@@ -24,22 +24,15 @@ struct ScenarioObject : comocap::api::HandleBase {
   std::unique_ptr<sim::Scenario> scenario;
 };
 
-void copy_error(const std::string& message, char* out, size_t capacity) {
-  if (out == nullptr || capacity == 0) return;
-  const size_t n = std::min(message.size(), capacity - 1);
-  std::memcpy(out, message.data(), n);
-  out[n] = '\0';
-}
-
-Status options_from(const comocap_sim_options* in, sim::ScenarioOptions* out, std::string* layout,
+Status options_from(const comocap_sim_config* in, sim::ScenarioOptions* out, std::string* layout,
                     std::string* placement, double* contact) {
   sim::ScenarioOptions o;
   *layout = "room4";
   placement->clear();
   *contact = 0.12;
   if (in != nullptr) {
-    if (in->type != COMOCAP_TYPE_SIM_OPTIONS) {
-      return {COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_sim_options: wrong structure type tag"};
+    if (in->type != COMOCAP_TYPE_SIM_CONFIG) {
+      return {COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_sim_config: wrong structure type tag"};
     }
     if (in->layout) *layout = in->layout;
     if (in->placement_path) *placement = in->placement_path;
@@ -64,39 +57,21 @@ Status options_from(const comocap_sim_options* in, sim::ScenarioOptions* out, st
   return Status::ok();
 }
 
-comocap_result finish_create(const Status& s, std::unique_ptr<sim::Scenario> made,
-                             comocap_sim_scenario* out, char* error_message, size_t error_capacity) {
-  if (!s) {
-    copy_error(s.message(), error_message, error_capacity);
-    return s.code();
-  }
-  auto object = std::make_unique<ScenarioObject>();
-  object->scenario = std::move(made);
-  *out = publish(std::move(object));
-  if (*out == nullptr) {
-    copy_error(comocap::api::kHandleTableFull, error_message, error_capacity);
-    return COMOCAP_ERROR_OUT_OF_MEMORY;
-  }
-  copy_error("", error_message, error_capacity);
-  return COMOCAP_SUCCESS;
-}
-
+// Creates a scenario with build(&made); the outcome's message goes to the calling thread's slot.
 template <typename F>
-comocap_result create_with(comocap_sim_scenario* out, char* error_message, size_t error_capacity, F&& build) {
-  if (out == nullptr) {
-    copy_error("out_scenario is NULL", error_message, error_capacity);
-    return COMOCAP_ERROR_INVALID_ARGUMENT;
-  }
-  *out = nullptr;
-  const comocap_result r = guard(nullptr, [&] {
+comocap_result create_with(comocap_sim_scenario* out, F&& build) {
+  return comocap::api::thread_call([&](comocap::api::HandleBase& slot) {
+    if (out == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_scenario is NULL");
+    *out = nullptr;
     std::unique_ptr<sim::Scenario> made;
     const Status s = build(&made);
-    return finish_create(s, std::move(made), out, error_message, error_capacity);
+    if (!s) return slot.fail(s);
+    auto object = std::make_unique<ScenarioObject>();
+    object->scenario = std::move(made);
+    *out = publish(std::move(object));
+    if (*out == nullptr) return slot.fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
+    return slot.ok();
   });
-  if (r == COMOCAP_ERROR_OUT_OF_MEMORY || r == COMOCAP_ERROR_RUNTIME_FAILURE) {
-    if (*out == nullptr) copy_error("internal error while creating the scenario", error_message, error_capacity);
-  }
-  return r;
 }
 
 int user_index(const sim::Scenario& s, uint32_t user_id) {
@@ -128,10 +103,9 @@ comocap_result array_prelude(ScenarioObject* h, uint32_t n, uint32_t capacity, u
 extern "C" {
 
 COMOCAP_API comocap_result comocap_sim_scenario_create_bvh(const char* bvh_a, const char* bvh_b,
-                                                           const comocap_sim_options* options,
-                                                           comocap_sim_scenario* out_scenario,
-                                                           char* error_message, size_t error_capacity) {
-  return create_with(out_scenario, error_message, error_capacity, [&](std::unique_ptr<sim::Scenario>* made) {
+                                                           const comocap_sim_config* options,
+                                                           comocap_sim_scenario* out_scenario) {
+  return create_with(out_scenario, [&](std::unique_ptr<sim::Scenario>* made) {
     if (bvh_a == nullptr || bvh_b == nullptr) return Status(COMOCAP_ERROR_INVALID_ARGUMENT, "a BVH path is NULL");
     sim::ScenarioOptions o;
     std::string layout_name, placement_path;
@@ -155,10 +129,9 @@ COMOCAP_API comocap_result comocap_sim_scenario_create_bvh(const char* bvh_a, co
 }
 
 COMOCAP_API comocap_result comocap_sim_scenario_create_csv(const char* csv_path,
-                                                           const comocap_sim_options* options,
-                                                           comocap_sim_scenario* out_scenario,
-                                                           char* error_message, size_t error_capacity) {
-  return create_with(out_scenario, error_message, error_capacity, [&](std::unique_ptr<sim::Scenario>* made) {
+                                                           const comocap_sim_config* options,
+                                                           comocap_sim_scenario* out_scenario) {
+  return create_with(out_scenario, [&](std::unique_ptr<sim::Scenario>* made) {
     if (csv_path == nullptr) return Status(COMOCAP_ERROR_INVALID_ARGUMENT, "csv_path is NULL");
     sim::ScenarioOptions o;
     std::string layout_name, placement_path;

@@ -11,6 +11,7 @@ using comocap::api::invalid_message;
 using comocap::api::publish;
 using comocap::api::resolve;
 using comocap::api::retire;
+using comocap::api::thread_call;
 using comocap::api::RigObject;
 using comocap::api::TrackerObject;
 namespace filter = comocap::filter;
@@ -18,57 +19,7 @@ namespace filter = comocap::filter;
 namespace {
 
 
-const char* result_name(comocap_result r) {
-  switch (r) {
-#define COMOCAP_NAME(x) \
-  case x:               \
-    return #x;
-    COMOCAP_NAME(COMOCAP_SUCCESS)
-    COMOCAP_NAME(COMOCAP_NOT_READY)
-    COMOCAP_NAME(COMOCAP_END_OF_STREAM)
-    COMOCAP_NAME(COMOCAP_ERROR_INVALID_ARGUMENT)
-    COMOCAP_NAME(COMOCAP_ERROR_HANDLE_INVALID)
-    COMOCAP_NAME(COMOCAP_ERROR_STRUCTURE_TYPE)
-    COMOCAP_NAME(COMOCAP_ERROR_SIZE_INSUFFICIENT)
-    COMOCAP_NAME(COMOCAP_ERROR_OUT_OF_MEMORY)
-    COMOCAP_NAME(COMOCAP_ERROR_RUNTIME_FAILURE)
-    COMOCAP_NAME(COMOCAP_ERROR_VERSION_UNSUPPORTED)
-    COMOCAP_NAME(COMOCAP_ERROR_CALL_ORDER)
-    COMOCAP_NAME(COMOCAP_ERROR_NOT_FINITE)
-    COMOCAP_NAME(COMOCAP_ERROR_RANGE_INVALID)
-    COMOCAP_NAME(COMOCAP_ERROR_SIGMA_INVALID)
-    COMOCAP_NAME(COMOCAP_ERROR_UNKNOWN_ID)
-    COMOCAP_NAME(COMOCAP_ERROR_SELF_PAIR)
-    COMOCAP_NAME(COMOCAP_ERROR_TIME_BACKWARDS)
-    COMOCAP_NAME(COMOCAP_ERROR_DUPLICATE_ID)
-    COMOCAP_NAME(COMOCAP_ERROR_NO_ENVIRONMENT)
-    COMOCAP_NAME(COMOCAP_ERROR_ENVIRONMENT_PAIR)
-    COMOCAP_NAME(COMOCAP_ERROR_QUEUE_FULL)
-    COMOCAP_NAME(COMOCAP_ERROR_COVARIANCE_INVALID)
-    COMOCAP_NAME(COMOCAP_ERROR_RIG_INVALID)
-    COMOCAP_NAME(COMOCAP_ERROR_CONFIG_INVALID)
-    COMOCAP_NAME(COMOCAP_ERROR_NOT_BODY_TRANSCEIVER)
-    COMOCAP_NAME(COMOCAP_ERROR_FILE_IO)
-    COMOCAP_NAME(COMOCAP_ERROR_PARSE)
-    COMOCAP_NAME(COMOCAP_ERROR_FORMAT_MAGIC)
-    COMOCAP_NAME(COMOCAP_ERROR_FORMAT_VERSION)
-    COMOCAP_NAME(COMOCAP_ERROR_CHECKSUM)
-    COMOCAP_NAME(COMOCAP_ERROR_TRUNCATED)
-    COMOCAP_NAME(COMOCAP_ERROR_NETWORK)
-    COMOCAP_NAME(COMOCAP_ERROR_ADDRESS)
-    COMOCAP_NAME(COMOCAP_ERROR_AVATAR_LOAD)
-    COMOCAP_NAME(COMOCAP_ERROR_AVATAR_NO_SKIN)
-    COMOCAP_NAME(COMOCAP_ERROR_BONE_UNMAPPED)
-    COMOCAP_NAME(COMOCAP_ERROR_BONE_MAP)
-    COMOCAP_NAME(COMOCAP_ERROR_NOT_CALIBRATED)
-    COMOCAP_NAME(COMOCAP_ERROR_GL_CONTEXT)
-    COMOCAP_NAME(COMOCAP_ERROR_SHADER)
-    COMOCAP_NAME(COMOCAP_ERROR_IMAGE)
-#undef COMOCAP_NAME
-    default:
-      return "COMOCAP_RESULT_UNKNOWN";
-  }
-}
+#include "api/names.inc"
 
 comocap_result bad_type(comocap::api::HandleBase* h, const char* what) {
   return h->fail(COMOCAP_ERROR_STRUCTURE_TYPE, std::string(what) + ": wrong structure type tag");
@@ -106,6 +57,24 @@ COMOCAP_API const char* comocap_get_version_string(void) {
   return text.c_str();
 }
 COMOCAP_API const char* comocap_result_to_string(comocap_result result) { return result_name(result); }
+COMOCAP_API const char* comocap_structure_type_to_string(comocap_structure_type type) {
+  return structure_type_name(type);
+}
+
+namespace {
+// The calling thread's slot (comocap_thread_last_error). Allocates only for a message longer
+// than the string's small buffer, i.e. on failures.
+thread_local std::string g_thread_error;
+}  // namespace
+
+COMOCAP_API const char* comocap_thread_last_error(void) { return g_thread_error.c_str(); }
+COMOCAP_API void comocap_internal_set_thread_error(const char* message) {
+  try {
+    g_thread_error.assign(message ? message : "");
+  } catch (...) {
+    g_thread_error.clear();  // out of memory for the message: the code still says what failed
+  }
+}
 
 COMOCAP_API const char* comocap_method_name(comocap_method method) {
   if (method < COMOCAP_METHOD_COMOCAP || method > COMOCAP_METHOD_JOINT) return "unknown";
@@ -113,23 +82,28 @@ COMOCAP_API const char* comocap_method_name(comocap_method method) {
 }
 
 COMOCAP_API comocap_result comocap_method_from_name(const char* name, comocap_method* out_method) {
-  if (name == nullptr || out_method == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  return guard(nullptr, [&] {
+  return thread_call([&](comocap::api::HandleBase& slot) {
+    if (name == nullptr || out_method == nullptr) {
+      return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "name or out_method is NULL");
+    }
     filter::Method m;
-    if (!filter::method_from_name(name, &m)) return COMOCAP_ERROR_INVALID_ARGUMENT;
+    if (!filter::method_from_name(name, &m)) {
+      return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, std::string("unknown method \"") + name +
+                                                          "\" (comocap, ms-comocap, env-only, joint)");
+    }
     *out_method = static_cast<comocap_method>(m);
-    return COMOCAP_SUCCESS;
+    return slot.ok();
   });
 }
 
 /* ---- rigs ---------------------------------------------------------------------------------- */
 
 COMOCAP_API comocap_result comocap_rig_create(comocap_rig* out_rig) {
-  if (out_rig == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_rig = nullptr;
-  return guard(nullptr, [&] {
+  return thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_rig == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_rig is NULL");
+    *out_rig = nullptr;
     *out_rig = publish(std::make_unique<RigObject>());
-    return *out_rig ? COMOCAP_SUCCESS : COMOCAP_ERROR_OUT_OF_MEMORY;
+    return *out_rig ? slot.ok() : slot.fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
   });
 }
 
@@ -202,20 +176,20 @@ COMOCAP_API const char* comocap_rig_last_error(comocap_rig rig_h) {
 
 COMOCAP_API comocap_result comocap_tracker_create(comocap_rig rig_h, const comocap_tracker_config* config,
                                                   comocap_tracker* out_tracker) {
-  if (out_tracker == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out_tracker = nullptr;
-  RigObject* rig = resolve<RigObject>(rig_h);
-  if (rig == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
-  return guard(rig, [&] {
+  return thread_call([&](comocap::api::HandleBase& slot) {
+    if (out_tracker == nullptr) return slot.fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_tracker is NULL");
+    *out_tracker = nullptr;
+    RigObject* rig = resolve<RigObject>(rig_h);
+    if (rig == nullptr) return slot.fail(COMOCAP_ERROR_HANDLE_INVALID, invalid_message<RigObject>(rig_h));
     const comocap_tracker_config defaults = COMOCAP_TRACKER_CONFIG_INIT;
     const comocap_tracker_config& c = config ? *config : defaults;
-    if (c.type != COMOCAP_TYPE_TRACKER_CONFIG) return bad_type(rig, "comocap_tracker_config");
+    if (c.type != COMOCAP_TYPE_TRACKER_CONFIG) return bad_type(&slot, "comocap_tracker_config");
     auto object = std::make_unique<TrackerObject>();
     Status s = filter::Tracker::create(rig->rig, config_from(c), &object->tracker);
-    if (!s) return rig->fail(s);
+    if (!s) return slot.fail(s);
     *out_tracker = publish(std::move(object));
-    if (*out_tracker == nullptr) return rig->fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
-    return rig->ok();
+    if (*out_tracker == nullptr) return slot.fail(COMOCAP_ERROR_OUT_OF_MEMORY, comocap::api::kHandleTableFull);
+    return slot.ok();
   });
 }
 

@@ -85,7 +85,7 @@ Status find_shader_dir(const std::string& explicit_dir, const std::string& env_d
     tried = "\n  (none: the renderer's own module path is unknown)";
   }
   return Status(COMOCAP_ERROR_FILE_IO,
-                "no shader directory found (set comocap_renderer_create_info::shader_dir or COMOCAP_SHADER_DIR); "
+                "no shader directory found (set comocap_renderer_config::shader_dir or COMOCAP_SHADER_DIR); "
                 "tried, relative to " +
                     (module_path.empty() ? std::string("?") : module_path) + ":" + tried);
 }

@@ -1,6 +1,6 @@
 // Where the renderer reads its GLSL sources (shaders/*.vert, *.frag), found at run time so that an
 // installed libcomocap_render.so needs no path compiled in (docs/renderer.md, "Shaders"):
-//   1. an explicit directory (comocap_renderer_create_info::shader_dir, RendererOptions::shader_dir),
+//   1. an explicit directory (comocap_renderer_config::shader_dir, RendererOptions::shader_dir),
 //   2. else the COMOCAP_SHADER_DIR environment variable, when set and not empty,
 //   3. else <dir of the module holding the renderer>/<COMOCAP_SHADER_RELATIVE_DIR>: the installed
 //      layout, <libdir>/../share/comocap/shaders for the usual libdir,

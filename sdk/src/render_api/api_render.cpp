@@ -48,9 +48,12 @@ struct RenderAvatar {
   Eigen::Vector4f tint = Eigen::Vector4f::Ones();
 };
 
-void copy_message(const std::string& message, char* out, size_t capacity) {
-  if (out == nullptr || capacity == 0) return;
-  std::snprintf(out, capacity, "%s", message.c_str());
+// The outcome of a create or of a call without a handle, for comocap_thread_last_error() (the slot
+// is libcomocap's: one per thread for both libraries).
+comocap_result thread_outcome(comocap_result r, const std::string& message) {
+  comocap_internal_set_thread_error(r == COMOCAP_SUCCESS ? "" : message.empty() ? comocap_result_to_string(r)
+                                                                                : message.c_str());
+  return r;
 }
 
 bool finite(const float* v, size_t n) {
@@ -97,15 +100,14 @@ void on_key(GLFWwindow*, int key, int, int action, int) {
 
 extern "C" {
 
-COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create_info* info, comocap_renderer* out,
-                                                   char* error_message, size_t error_capacity) {
-  if (out == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
-  *out = nullptr;
+COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_config* info, comocap_renderer* out) {
   std::string message;
+  if (out == nullptr) return thread_outcome(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_create: out_renderer is NULL");
+  *out = nullptr;
   const comocap_result r = guard(nullptr, [&]() -> comocap_result {
-    if (info == nullptr) return message = "comocap_renderer_create: info is NULL", COMOCAP_ERROR_INVALID_ARGUMENT;
-    if (info->type != COMOCAP_TYPE_RENDERER_CREATE_INFO)
-      return message = "comocap_renderer_create: info.type is not COMOCAP_TYPE_RENDERER_CREATE_INFO",
+    if (info == nullptr) return message = "comocap_renderer_create: config is NULL", COMOCAP_ERROR_INVALID_ARGUMENT;
+    if (info->type != COMOCAP_TYPE_RENDERER_CONFIG)
+      return message = "comocap_renderer_create: config.type is not COMOCAP_TYPE_RENDERER_CONFIG",
              COMOCAP_ERROR_STRUCTURE_TYPE;
     if (info->width < 1 || info->height < 1 || info->width > render::kMaxImageSize || info->height > render::kMaxImageSize)
       return message = "comocap_renderer_create: size " + std::to_string(info->width) + "x" + std::to_string(info->height) +
@@ -149,8 +151,7 @@ COMOCAP_API comocap_result comocap_renderer_create(const comocap_renderer_create
     }
     return COMOCAP_SUCCESS;
   });
-  if (r != COMOCAP_SUCCESS) copy_message(message.empty() ? comocap_result_to_string(r) : message, error_message, error_capacity);
-  return r;
+  return thread_outcome(r, message);
 }
 
 COMOCAP_API void comocap_renderer_destroy(comocap_renderer h) { retire<RendererObject>(h); }
@@ -325,8 +326,7 @@ COMOCAP_API comocap_result comocap_renderer_get_shader_dir(comocap_renderer h_h,
   });
 }
 
-COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t width, int32_t height, const uint8_t* rgba,
-                                                    char* error_message, size_t error_capacity) {
+COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t width, int32_t height, const uint8_t* rgba) {
   std::string message;
   const comocap_result r = guard(nullptr, [&]() -> comocap_result {
     if (path == nullptr || rgba == nullptr) return message = "comocap_render_write_png: path or rgba is NULL", COMOCAP_ERROR_INVALID_ARGUMENT;
@@ -341,8 +341,7 @@ COMOCAP_API comocap_result comocap_render_write_png(const char* path, int32_t wi
     if (!s) return message = s.message(), s.code();
     return COMOCAP_SUCCESS;
   });
-  if (r != COMOCAP_SUCCESS) copy_message(message.empty() ? comocap_result_to_string(r) : message, error_message, error_capacity);
-  return r;
+  return thread_outcome(r, message);
 }
 
 COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer h_h) {
@@ -361,10 +360,10 @@ COMOCAP_API comocap_result comocap_renderer_present(comocap_renderer h_h) {
   });
 }
 
-COMOCAP_API int32_t comocap_renderer_should_close(comocap_renderer h_h) {
+COMOCAP_API comocap_bool32 comocap_renderer_should_close(comocap_renderer h_h) {
   RendererObject* h = resolve<RendererObject>(h_h);
-  if (h == nullptr || !h->window) return 0;
-  return h->window->should_close() ? 1 : 0;
+  if (h == nullptr || !h->window) return COMOCAP_FALSE;
+  return h->window->should_close() ? COMOCAP_TRUE : COMOCAP_FALSE;
 }
 
 COMOCAP_API comocap_result comocap_renderer_poll_keys(comocap_renderer h_h, uint32_t capacity, uint32_t* out_count,
@@ -376,12 +375,17 @@ COMOCAP_API comocap_result comocap_renderer_poll_keys(comocap_renderer h_h, uint
       return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_poll_keys: out_count or out_keys is NULL");
     if (!h->window) return h->fail(COMOCAP_ERROR_CALL_ORDER, "comocap_renderer_poll_keys: an off-screen renderer has no window");
     h->window->poll_events();
-    uint32_t n = 0;
-    while (n < capacity && !h->keys.empty()) {
-      out_keys[n++] = h->keys.front();
+    const uint32_t queued = static_cast<uint32_t>(h->keys.size());
+    *out_count = queued;
+    if (capacity == 0) return h->ok();
+    if (capacity < queued) {
+      return h->fail(COMOCAP_ERROR_SIZE_INSUFFICIENT, "comocap_renderer_poll_keys: capacity " + std::to_string(capacity) +
+                                                          " < " + std::to_string(queued) + " queued keys");
+    }
+    for (uint32_t n = 0; n < queued; ++n) {
+      out_keys[n] = h->keys.front();
       h->keys.pop_front();
     }
-    *out_count = n;
     return h->ok();
   });
 }

@@ -14,12 +14,11 @@
 #define SIZE 64
 
 int main(int argc, char** argv) {
-  comocap_renderer_create_info ci = COMOCAP_RENDERER_CREATE_INFO_INIT;
+  comocap_renderer_config ci = COMOCAP_RENDERER_CONFIG_INIT;
   comocap_render_frame_info frame = COMOCAP_RENDER_FRAME_INFO_INIT;
   comocap_render_marker markers[2];
   comocap_renderer renderer = NULL;
   const char* dir = NULL;
-  char error[4096];
   static uint8_t pixels[SIZE * SIZE * 4];
   uint32_t size = 0, i, distinct = 0;
   comocap_result r;
@@ -30,14 +29,14 @@ int main(int argc, char** argv) {
   }
   ci.width = SIZE;
   ci.height = SIZE;
-  r = comocap_renderer_create(&ci, &renderer, error, sizeof error);
+  r = comocap_renderer_create(&ci, &renderer);
   if (r == COMOCAP_ERROR_GL_CONTEXT) {
-    printf("consumer_render: no off-screen GL context here (%s); skipped\n", error);
+    printf("consumer_render: no off-screen GL context here (%s); skipped\n", comocap_thread_last_error());
     return 77;
   }
   if (argc == 3) {
-    printf("consumer_render: create gave %s: %s\n", comocap_result_to_string(r), error);
-    if (r != COMOCAP_ERROR_FILE_IO || strstr(error, argv[2]) == NULL) {
+    printf("consumer_render: create gave %s: %s\n", comocap_result_to_string(r), comocap_thread_last_error());
+    if (r != COMOCAP_ERROR_FILE_IO || strstr(comocap_thread_last_error(), argv[2]) == NULL) {
       fprintf(stderr, "expected FILE_IO naming %s\n", argv[2]);
       comocap_renderer_destroy(renderer);
       return 1;
@@ -45,7 +44,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (COMOCAP_FAILED(r)) {
-    fprintf(stderr, "comocap_renderer_create: %s: %s\n", comocap_result_to_string(r), error);
+    fprintf(stderr, "comocap_renderer_create: %s: %s\n", comocap_result_to_string(r), comocap_thread_last_error());
     return 1;
   }
   if (COMOCAP_FAILED(comocap_renderer_get_shader_dir(renderer, &dir))) return 1;
