@@ -246,7 +246,7 @@ int main(int argc, char** argv) {
   for (f = 0; f < n_pipes; ++f)
     for (u = 0; u < USERS; ++u) {
       comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
-      ai.avatar = pipes[f].avatars[u], ai.path = kAvatarFiles[u];
+      ai.avatar = pipes[f].avatars[u];
       if (comocap_renderer_add_avatar(renderer, &ai, &pipes[f].render_index[u]) != COMOCAP_SUCCESS)
         return fail("renderer", comocap_renderer_last_error(renderer));
       ++avatar_total;

@@ -509,7 +509,6 @@ std::vector<Call> calls() {
   R("comocap_renderer_add_avatar", 0, kRenderer, [](E e, uintptr_t h) {
     comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
     ai.avatar = e.get<comocap_avatar>(kAvatar);
-    ai.path = "/no/such.glb";
     uint32_t index = 0;
     return got(comocap_renderer_add_avatar(as<comocap_renderer>(h), &ai, &index));
   });

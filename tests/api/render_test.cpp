@@ -75,7 +75,7 @@ TEST_F(Fixture, ShadersAreFoundBesideTheLibraryOrWhereTold) {
 TEST_F(Fixture, DrawsTheAvatarInItsRestPose) {
   ASSERT_EQ(create(128, 96), COMOCAP_SUCCESS) << comocap_thread_last_error();
   comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
-  ai.avatar = avatar, ai.path = kAvatar.c_str();
+  ai.avatar = avatar;
   uint32_t index = 99;
   ASSERT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_SUCCESS) << comocap_renderer_last_error(renderer);
   EXPECT_EQ(index, 0u);
@@ -137,14 +137,17 @@ TEST_F(Fixture, BadSizesAreRefused) {
 TEST_F(Fixture, BadAvatarsAndFramesChangeNothing) {
   ASSERT_EQ(create(64, 64), COMOCAP_SUCCESS) << comocap_thread_last_error();
   comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
-  ai.avatar = avatar;
-  const std::string other = std::string(COMOCAP_SAMPLE_DATA_DIR) + "/avatars/cryptovoxels_vrm0.vrm";
-  ai.path = other.c_str();  // not the file the avatar came from
+  // An avatar that was never loaded has no asset to draw: refused, nothing added.
+  comocap_avatar empty = nullptr;
+  ASSERT_EQ(comocap_avatar_create(&empty), COMOCAP_SUCCESS);
+  ai.avatar = empty;
   uint32_t index = 0;
   EXPECT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_ERROR_INVALID_ARGUMENT);
-  EXPECT_NE(std::string(comocap_renderer_last_error(renderer)).find("nodes"), std::string::npos);
-  ai.path = "/no/such/avatar.glb";
-  EXPECT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_ERROR_FILE_IO);
+  EXPECT_NE(std::string(comocap_renderer_last_error(renderer)).find("not loaded"), std::string::npos)
+      << comocap_renderer_last_error(renderer);
+  comocap_avatar_destroy(empty);
+  ai.avatar = empty;  // destroyed: its handle is refused the same way
+  EXPECT_EQ(comocap_renderer_add_avatar(renderer, &ai, &index), COMOCAP_ERROR_INVALID_ARGUMENT);
   comocap_render_frame_info fi = COMOCAP_RENDER_FRAME_INFO_INIT;
   const comocap_bool32 shown = COMOCAP_TRUE;
   fi.visible = &shown, fi.visible_count = 1;  // no avatar was added
@@ -187,7 +190,7 @@ TEST(RenderSmallStack, DrawsEveryShippedAvatarOnA256KbStack) {
           li.path = f.c_str();
           ASSERT_EQ(comocap_avatar_load(a, &li), COMOCAP_SUCCESS) << f << ": " << comocap_avatar_last_error(a);
           comocap_render_avatar_info ai = COMOCAP_RENDER_AVATAR_INFO_INIT;
-          ai.avatar = a, ai.path = f.c_str();
+          ai.avatar = a;
           uint32_t index = 0;
           ASSERT_EQ(comocap_renderer_add_avatar(r, &ai, &index), COMOCAP_SUCCESS) << f << ": " << comocap_renderer_last_error(r);
         }

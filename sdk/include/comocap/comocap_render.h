@@ -75,23 +75,23 @@ COMOCAP_API const char* comocap_renderer_last_error(comocap_renderer renderer);
 typedef struct comocap_render_avatar_info {
   comocap_structure_type type;  /**< COMOCAP_TYPE_RENDER_AVATAR_INFO */
   const void* next;             /**< extension chain: NULL (no extension is defined yet) */
-  comocap_avatar avatar;        /**< loaded; must outlive the renderer; its pose is drawn */
-  /** The file the avatar was loaded from: the renderer reads the meshes and textures from it
-   *  (comocap_avatar.h does not expose them). Its nodes and skins must match the avatar's. */
-  const char* path;
+  /** A loaded avatar: the renderer uploads its meshes, materials and textures (the asset the
+   *  handle holds since comocap_avatar_load; no file is read again) and draws its pose each frame.
+   *  It must outlive the renderer. */
+  comocap_avatar avatar;
   float tint[4];                /**< RGBA multiplier; {1,1,1,1} = the file's colours */
 } comocap_render_avatar_info;
 /** Initialises a comocap_render_avatar_info: its type tag, next = NULL and the defaults. */
-#define COMOCAP_RENDER_AVATAR_INFO_INIT {COMOCAP_TYPE_RENDER_AVATAR_INFO, NULL, NULL, NULL, {1, 1, 1, 1}}
+#define COMOCAP_RENDER_AVATAR_INFO_INIT {COMOCAP_TYPE_RENDER_AVATAR_INFO, NULL, NULL, {1, 1, 1, 1}}
 
 /** The directory the renderer's shaders were read from (the lookup's answer, see "Shaders"
  *  above), owned by the renderer and valid until it is destroyed. Errors: INVALID_ARGUMENT
  *  (out_dir NULL). */
 COMOCAP_API comocap_result comocap_renderer_get_shader_dir(comocap_renderer renderer, const char** out_dir);
 
-/** Uploads an avatar; *out_index is its place in comocap_render_frame_info::visible. Errors:
- *  INVALID_ARGUMENT (avatar not loaded, or the file's nodes/skins differ from it), FILE_IO,
- *  AVATAR_LOAD, IMAGE (a bad texture). Nothing is kept on failure. */
+/** Uploads an avatar's meshes and textures from its handle; *out_index is its place in
+ *  comocap_render_frame_info::visible. Errors: INVALID_ARGUMENT (not a live, loaded avatar),
+ *  IMAGE (a bad texture). Nothing is kept on failure. */
 COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer renderer, const comocap_render_avatar_info* info,
                                                        uint32_t* out_index);
 

@@ -134,6 +134,16 @@ COMOCAP_API comocap_result comocap_avatar_create(comocap_avatar* out_avatar) {
   });
 }
 
+COMOCAP_API comocap_result comocap_internal_avatar_model(comocap_avatar a_h, const void** out_model) {
+  if (out_model == nullptr) return COMOCAP_ERROR_INVALID_ARGUMENT;
+  *out_model = nullptr;
+  const AvatarObject* a = resolve<AvatarObject>(a_h);
+  if (a == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  if (!a->loaded) return COMOCAP_ERROR_CALL_ORDER;
+  *out_model = &a->model;
+  return COMOCAP_SUCCESS;
+}
+
 COMOCAP_API void comocap_avatar_destroy(comocap_avatar a_h) {
   std::unique_ptr<AvatarObject> a = retire<AvatarObject>(a_h);
   if (a) unbind(a.get());

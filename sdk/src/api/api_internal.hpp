@@ -9,6 +9,7 @@
 #include <string>
 
 #include "comocap/comocap.h"
+#include "comocap/comocap_avatar.h"
 #include "core/handles.hpp"
 #include "core/rig.hpp"
 #include "core/status.hpp"
@@ -19,6 +20,11 @@
 // libcomocap_render, a separate library, writes it through this exported function so that a user
 // reads one slot for both.
 extern "C" COMOCAP_API void comocap_internal_set_thread_error(const char* message);
+// Not a published API either: the asset a loaded avatar handle holds (a const avatar::Model*, the
+// meshes, skins, materials and textures comocap_avatar_load imported), for libcomocap_render to
+// upload without parsing the file again. *out_model stays valid while the avatar lives.
+// HANDLE_INVALID for a handle that is not a live avatar, CALL_ORDER before it is loaded.
+extern "C" COMOCAP_API comocap_result comocap_internal_avatar_model(comocap_avatar avatar, const void** out_model);
 
 namespace comocap::api {
 

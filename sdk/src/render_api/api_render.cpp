@@ -3,9 +3,10 @@
 // Why this library links libcomocap.so rather than its own copy of the API: the avatars it draws
 // are comocap_avatar handles created, posed and owned by libcomocap, next to the tracker and the
 // retargeter. Reading their poses through the public getters (comocap_avatar_get_*) keeps one copy
-// of that state and of its handle types. The static internals linked in here (render/, and the
-// avatar importer of comocap_core for meshes and textures, which comocap_avatar.h does not expose)
-// are hidden by render_exports.map, so they cannot clash with libcomocap's own copy.
+// of that state and of its handle types. The meshes and textures an avatar handle imported are
+// taken from libcomocap through comocap_internal_avatar_model (an exported, unpublished call): the
+// file is parsed once, by comocap_avatar_load. The static internals linked in here (render/) are
+// hidden by render_exports.map, so they cannot clash with libcomocap's own copy.
 #include "comocap/comocap_render.h"
 
 #include <GLFW/glfw3.h>
@@ -20,7 +21,7 @@
 #include <vector>
 
 #include "api/api_internal.hpp"
-#include "avatar/gltf_import.hpp"
+#include "avatar/model.hpp"
 #include "render/camera.hpp"
 #include "render/context.hpp"
 #include "render/image.hpp"
@@ -38,7 +39,6 @@ namespace {
 
 struct RenderAvatar {
   comocap_avatar handle = nullptr;
-  comocap::avatar::Model model;
   int id = -1;
   std::vector<uint32_t> skin_sizes;
   // Pose buffers sized at add time: the per-frame path only copies into them.
@@ -166,33 +166,28 @@ COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer h_h, con
   RendererObject* h = resolve<RendererObject>(h_h);
   if (h == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
   return guard(h, [&]() -> comocap_result {
-    if (info == nullptr || out_index == nullptr || info->path == nullptr)
-      return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: info, info.path or out_index is NULL");
+    if (info == nullptr || out_index == nullptr)
+      return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: info or out_index is NULL");
     if (info->type != COMOCAP_TYPE_RENDER_AVATAR_INFO)
       return h->fail(COMOCAP_ERROR_STRUCTURE_TYPE, "comocap_renderer_add_avatar: info.type is not COMOCAP_TYPE_RENDER_AVATAR_INFO");
     if (!finite(info->tint, 4)) return h->fail(COMOCAP_ERROR_NOT_FINITE, "comocap_renderer_add_avatar: tint is not finite");
+    // The asset the avatar handle holds (no second parse of its file): an asset / posed-instance
+    // split, the renderer uploading the asset once and drawing the handle's pose each frame.
+    const void* asset = nullptr;
+    const comocap_result got = comocap_internal_avatar_model(info->avatar, &asset);
+    if (got != COMOCAP_SUCCESS)
+      return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, std::string("comocap_renderer_add_avatar: the avatar is ") +
+                                                         (got == COMOCAP_ERROR_CALL_ORDER ? "not loaded (comocap_avatar_load)"
+                                                                                          : "not a live comocap_avatar"));
+    const comocap::avatar::Model& model = *static_cast<const comocap::avatar::Model*>(asset);
     RenderAvatar a;
     a.handle = info->avatar;
-    uint32_t nodes = 0, skins = 0;
-    if (comocap_avatar_get_nodes(info->avatar, 0, &nodes, nullptr) != COMOCAP_SUCCESS &&
-        comocap_avatar_get_nodes(info->avatar, 0, &nodes, nullptr) != COMOCAP_ERROR_SIZE_INSUFFICIENT)
-      return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: the avatar is not a loaded comocap_avatar");
-    if (comocap_avatar_get_skin_count(info->avatar, &skins) != COMOCAP_SUCCESS)
-      return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: the avatar is not a loaded comocap_avatar");
-    Status s = comocap::avatar::load_avatar(info->path, &a.model);
-    if (!s) return h->fail(s);
-    if (a.model.nodes.size() != nodes || a.model.skins.size() != skins)
-      return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: " + std::string(info->path) + " has " +
-                                                         std::to_string(a.model.nodes.size()) + " nodes and " +
-                                                         std::to_string(a.model.skins.size()) + " skins, the avatar " +
-                                                         std::to_string(nodes) + " and " + std::to_string(skins));
+    const uint32_t nodes = static_cast<uint32_t>(model.nodes.size());
+    const uint32_t skins = static_cast<uint32_t>(model.skins.size());
     size_t total = 0;
     for (uint32_t k = 0; k < skins; ++k) {
       uint32_t n = 0;
       (void)comocap_avatar_get_skin_joints(info->avatar, k, 0, &n, nullptr);
-      if (n != a.model.skins[k].joints.size())
-        return h->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "comocap_renderer_add_avatar: skin " + std::to_string(k) + " of " +
-                                                           info->path + " differs from the avatar's");
       a.skin_sizes.push_back(n);
       a.skin_raw.emplace_back(static_cast<size_t>(n) * 16);
       total += n;
@@ -202,7 +197,7 @@ COMOCAP_API comocap_result comocap_renderer_add_avatar(comocap_renderer h_h, con
     a.skinning.resize(total);
     a.tint = Eigen::Vector4f(info->tint[0], info->tint[1], info->tint[2], info->tint[3]);
     (void)h->gl().make_current();
-    s = h->renderer->add_avatar(a.model, &a.id);
+    const Status s = h->renderer->add_avatar(model, &a.id);
     if (!s) return h->fail(s);
     h->avatars.push_back(std::move(a));
     h->instances.resize(h->avatars.size());
