@@ -242,6 +242,53 @@ TEST(Ingest, FullQueueDropsTheNewestDatagramWholeAndCountsIt) {
   EXPECT_EQ(in->sender_stats()[0].duplicate, 0u);
 }
 
+// The plugin's inbox configuration: records without sequence numbers, no reordering, a queue
+// smaller than a datagram. Batches are queued or refused whole, reach the sink in queue order
+// (an older time after a newer one is not dropped as late: the sink judges it), and the high-water
+// mark is kept.
+TEST(Ingest, UnsequencedRecordsKeepQueueOrderAndAreRefusedWholeWhenFull) {
+  IngestConfig c;
+  c.senders = {0};
+  c.mode = ApplyMode::Push;
+  c.reorder = false;
+  c.datagrams = false;
+  c.queue_capacity = 4;
+  c.reorder_capacity = 1;
+  std::unique_ptr<Ingest> in;
+  ASSERT_TRUE(Ingest::create(c, &in).is_ok());
+  comocap_range_measurement r[3];
+  for (int i = 0; i < 3; ++i) {
+    r[i] = COMOCAP_RANGE_MEASUREMENT_INIT;
+    r[i].time = 0.3 - 0.1 * i;  // descending times
+    r[i].from_id = 100 + static_cast<uint32_t>(i);
+    r[i].to_id = 1000;
+    r[i].range = 1.0;
+    r[i].sigma = 0.002;
+  }
+  EXPECT_EQ(in->offer_unsequenced(0, r, 3), Ingest::Offer::Queued);
+  EXPECT_EQ(in->offer_unsequenced(0, r, 2), Ingest::Offer::QueueFull);  // 3 + 2 > 4: none of it
+  EXPECT_EQ(in->offer_unsequenced(0, r, 1), Ingest::Offer::Queued);     // the same again: no dedup
+  EXPECT_EQ(in->queued(), 4u);
+  EXPECT_EQ(in->high_water(), 4u);
+  EXPECT_EQ(in->sender_stats()[0].queue_overflows, 2u);
+  CollectingSink sink;
+  EXPECT_EQ(in->drain(&sink), 4u);
+  ASSERT_EQ(sink.applied.size(), 4u);
+  EXPECT_EQ(sink.applied[0].from, 100u);
+  EXPECT_EQ(sink.applied[1].from, 101u);
+  EXPECT_EQ(sink.applied[2].from, 102u);
+  EXPECT_EQ(sink.applied[3].from, 100u);
+  EXPECT_EQ(in->sender_stats()[0].late, 0u);
+  EXPECT_EQ(in->high_water(), 4u);  // a mark, not the current count
+  EXPECT_EQ(in->queued(), 0u);
+  // Reordering off needs push mode; a queue below a datagram needs datagrams off.
+  c.mode = ApplyMode::Stepped;
+  EXPECT_EQ(c.validate().code(), COMOCAP_ERROR_CONFIG_INVALID);
+  c.mode = ApplyMode::Push;
+  c.datagrams = true;
+  EXPECT_EQ(c.validate().code(), COMOCAP_ERROR_CONFIG_INVALID);
+}
+
 TEST(Ingest, RefusedByTheFilterCountsAsInvalid) {
   SyntheticSession s({});
   auto tracker = testing::make_tracker(s.rig());

@@ -122,7 +122,8 @@ typedef struct comocap_plugin_inbox_stats {
  * contracts:
  *
  * inbox_create(tracker, config, out_inbox): on the tracker's owning thread. config NULL = defaults.
- *   All memory is allocated here (two buffers of capacity ranges). The inbox refers to the tracker:
+ *   All memory is allocated here (the queue and the drain's batch, capacity ranges each: the
+ *   SDK's push source, io's queue, configured without reordering or deduplication). The inbox refers to the tracker:
  *   destroy the inbox first. Errors: INVALID_ARGUMENT, HANDLE_INVALID, STRUCTURE_TYPE,
  *   CONFIG_INVALID (capacity out of range), OUT_OF_MEMORY.
  *
@@ -143,10 +144,11 @@ typedef struct comocap_plugin_inbox_stats {
  *
  * inbox_drain(inbox, out_delivered, out_refused): on the tracker's owning thread, typically once a
  *   frame just before tracker_advance. Moves every queued range into the tracker's pending queue
- *   (comocap_tracker_push_ranges), in push order. The critical section is a buffer swap, so
- *   producers are held up for O(1), not for the tracker's validation. When the tracker refuses
- *   the whole set, the ranges are offered one at a time, so one bad or late measurement costs only
- *   itself; refused ones are counted and the first one's message is kept (inbox_last_error).
+ *   in push order. The critical section copies the queued ranges out (a plain copy loop), so
+ *   producers are never held up for the tracker's validation. The ranges are offered to the
+ *   tracker one at a time, so one bad or late measurement costs only itself; refused ones are
+ *   counted and the first one's message is kept (inbox_last_error). A tracker destroyed before
+ *   its inbox refuses every queued range with HANDLE_INVALID (the drain still succeeds).
  *   Returns COMOCAP_SUCCESS even when some were refused (read out_refused or the stats); the out
  *   pointers may be NULL. Errors: HANDLE_INVALID.
  *

@@ -107,9 +107,13 @@ Status IngestConfig::validate() const {
   if (!std::isfinite(reorder_window) || reorder_window < 0.0 || reorder_window > 60.0) {
     return {COMOCAP_ERROR_CONFIG_INVALID, "reorder window must be in [0, 60] s"};
   }
-  if (queue_capacity < kMaxRecordsPerDatagram || queue_capacity > (1u << 26)) {
+  const uint32_t min_queue = datagrams ? static_cast<uint32_t>(kMaxRecordsPerDatagram) : 1u;
+  if (queue_capacity < min_queue || queue_capacity > (1u << 26)) {
     return {COMOCAP_ERROR_CONFIG_INVALID,
-            "queue capacity must be in [" + std::to_string(kMaxRecordsPerDatagram) + ", 2^26] records"};
+            "queue capacity must be in [" + std::to_string(min_queue) + ", 2^26] records"};
+  }
+  if (!reorder && mode != ApplyMode::Push) {
+    return {COMOCAP_ERROR_CONFIG_INVALID, "records without reordering need the push apply mode"};
   }
   if (reorder_capacity < 1 || reorder_capacity > (1u << 26)) {
     return {COMOCAP_ERROR_CONFIG_INVALID, "reorder capacity must be in [1, 2^26] records"};
@@ -210,13 +214,14 @@ DecodeError Ingest::offer_datagram(const void* data, size_t size, int64_t arriva
     return DecodeError::None;
   }
   // Dropped records (unknown sender, duplicate, overflow) are counted; they are not decode errors.
-  enqueue(view.header.sender, view.header.sequence, view.header.record_count, arrival_ns,
+  const uint32_t sequence = view.header.sequence;
+  enqueue(view.header.sender, &sequence, view.header.record_count, arrival_ns,
           [&view](size_t i) { return range_record(view, i); });
   return DecodeError::None;
 }
 
 template <typename Get>
-Ingest::Offer Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arrival_ns, Get&& get) {
+Ingest::Offer Ingest::enqueue(uint32_t sender, const uint32_t* sequence, size_t n, int64_t arrival_ns, Get&& get) {
   std::unique_lock<std::mutex> lock(mutex_);
   Slot* slot = slot_for(sender);
   if (!slot) {
@@ -231,7 +236,7 @@ Ingest::Offer Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int6
     slot->queue_overflows.fetch_add(n, std::memory_order_relaxed);
     return Offer::QueueFull;
   }
-  const int fresh = slot->mark(sequence);
+  const int fresh = sequence ? slot->mark(*sequence) : 1;  // unsequenced records are all new
   if (fresh <= 0) {
     (fresh == 0 ? slot->duplicate : slot->late).fetch_add(n, std::memory_order_relaxed);
     return fresh == 0 ? Offer::Duplicate : Offer::TooOld;
@@ -242,13 +247,14 @@ Ingest::Offer Ingest::enqueue(uint32_t sender, uint32_t sequence, size_t n, int6
     QueuedRecord& q = ring_[at];
     q.m = get(i);
     q.sender = sender;
-    q.sequence = sequence;
+    q.sequence = sequence ? *sequence : 0;
     q.index = static_cast<uint32_t>(i);
     q.slot = slot->index;
     q.arrival_ns = arrival_ns;
     if (++at == ring_.size()) at = 0;
   }
   count_ += n;
+  if (count_ > high_water_) high_water_ = count_;
   lock.unlock();
   if (was_empty) nonempty_.notify_one();
   return Offer::Queued;
@@ -263,7 +269,26 @@ void Ingest::offer_oversized() {
 Ingest::Offer Ingest::offer_records(uint32_t sender, uint32_t sequence, const RangeMeasurement* records,
                                     size_t count, int64_t arrival_ns) {
   if (count > ring_.size()) return Offer::QueueFull;
-  return enqueue(sender, sequence, count, arrival_ns, [records](size_t i) { return records[i]; });
+  return enqueue(sender, &sequence, count, arrival_ns, [records](size_t i) { return records[i]; });
+}
+
+Ingest::Offer Ingest::offer_unsequenced(uint32_t sender, const comocap_range_measurement* records, size_t count) {
+  if (count > ring_.size()) {
+    // Larger than the queue can ever hold: refused whole, counted like a full queue.
+    std::lock_guard<std::mutex> lock(mutex_);
+    Slot* slot = slot_for(sender);
+    if (slot) slot->queue_overflows.fetch_add(count, std::memory_order_relaxed);
+    return slot ? Offer::QueueFull : Offer::UnknownSender;
+  }
+  return enqueue(sender, nullptr, count, 0, [records](size_t i) {
+    const comocap_range_measurement& r = records[i];
+    return RangeMeasurement{r.time, r.from_id, r.to_id, r.range, r.sigma, r.flags};
+  });
+}
+
+size_t Ingest::high_water() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return high_water_;
 }
 
 bool Ingest::last_clock(uint32_t* sender, ClockInfo* info) const {
@@ -302,6 +327,10 @@ size_t Ingest::drain(RecordSink* sink, size_t max_records) {
     count_ -= n;
   }
   size_t applied = 0;
+  if (!config_.reorder) {  // queue order, nothing held: the sink judges each record's time
+    for (const QueuedRecord& r : batch_) apply_one(r, sink, &applied);
+    return applied;
+  }
   for (const QueuedRecord& r : batch_) {
     Slot& slot = *slots_[r.slot];
     if (r.m.time < last_released_) {

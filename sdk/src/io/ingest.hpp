@@ -98,6 +98,12 @@ struct IngestConfig {
   // id up to max_senders distinct ones (the rest count as unknown).
   std::vector<uint32_t> senders;
   uint32_t max_senders = 1024;
+  // False: records reach the sink in queue order, none held for ordering or dropped as late; the
+  // sink's own time rule judges them (the plugin's inbox: the tracker's time tolerance). Push only.
+  bool reorder = true;
+  // False: only records are offered, never datagrams, so the queue may hold less than one full
+  // datagram (at least 1 record).
+  bool datagrams = true;
   Status validate() const;
 };
 
@@ -126,6 +132,13 @@ class Ingest {
   enum class Offer { Queued, UnknownSender, Duplicate, TooOld, QueueFull };
   Offer offer_records(uint32_t sender, uint32_t sequence, const RangeMeasurement* records,
                      size_t count, int64_t arrival_ns = 0);
+  // Records without a sequence number of their own (the plugin's inbox): nothing to deduplicate;
+  // queued whole or refused whole (QueueFull) like a datagram, never partly.
+  // The records are the C API's structs, converted as they are copied in (their next chains are
+  // not followed).
+  Offer offer_unsequenced(uint32_t sender, const comocap_range_measurement* records, size_t count);
+  // The most records ever waiting in the queue at once.
+  size_t high_water() const;
   // The last clock packet seen (sender, info); false when none.
   bool last_clock(uint32_t* sender, ClockInfo* info) const;
 
@@ -157,7 +170,7 @@ class Ingest {
   explicit Ingest(const IngestConfig& config);
   Slot* slot_for(uint32_t sender);  // producer lock held
   template <typename Get>
-  Offer enqueue(uint32_t sender, uint32_t sequence, size_t n, int64_t arrival_ns, Get&& get);
+  Offer enqueue(uint32_t sender, const uint32_t* sequence, size_t n, int64_t arrival_ns, Get&& get);
   void release(const QueuedRecord& r, RecordSink* sink, size_t* applied);
   void apply_one(const QueuedRecord& r, RecordSink* sink, size_t* applied);
   void close_open(RecordSink* sink, size_t* applied);
@@ -167,7 +180,7 @@ class Ingest {
   mutable std::mutex mutex_;  // guards the queue ring and the dedup windows
   std::condition_variable nonempty_;
   std::vector<QueuedRecord> ring_;
-  size_t head_ = 0, count_ = 0;
+  size_t head_ = 0, count_ = 0, high_water_ = 0;
   std::vector<std::unique_ptr<Slot>> slots_;
   std::vector<std::pair<uint32_t, Slot*>> slot_index_;  // sorted by sender (fixed list) or open
   bool open_senders_ = false;
