@@ -82,11 +82,12 @@ if((COMOCAP_SANITIZE OR COMOCAP_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang"
 endif()
 
 # ---- the layers: one static library per folder of sdk/src ----------------------------------
-# The data's way (docs/architecture.md): core -> filter -> sim, io -> avatar -> retarget. Each
+# The data's way (docs/architecture.md): core -> filter -> sim, io; core -> motion -> sim,
+# retarget; core -> avatar -> retarget. No layer links against that direction. Each
 # layer links PUBLIC exactly the layers it includes, and its headers are reachable only through
 # its target: sdk/src is on no include path; each layer gets an include root of its own in the
 # build tree, ${CMAKE_BINARY_DIR}/layer-include/<layer>/, holding one link <layer> ->
-# sdk/src/<layer>. So `#include "sim/bvh.hpp"` compiles only in a target that links the sim layer
+# sdk/src/<layer>. So `#include "sim/scenario.hpp"` compiles only in a target that links the sim layer
 # (tests/layers checks that a wrong include fails to build). scripts/check-architecture.sh keeps
 # the table in docs/architecture.md equal to these edges.
 function(comocap_layer_include target layer)
@@ -118,21 +119,21 @@ target_include_directories(comocap_layer_core PUBLIC $<BUILD_INTERFACE:${CMAKE_S
 target_compile_definitions(comocap_layer_core PUBLIC COMOCAP_BUILDING_LIBRARY)
 # filter: the tracker (motion and range models, the steps, observability).
 comocap_add_layer(filter LINKS core PUBLIC_DEPS Threads::Threads)
-# sim: BVH and CSV motion, placement, rooms, the measurement model, evaluation.
-comocap_add_layer(sim LINKS core filter)
+# motion: motion data: BVH and CSV motion files, transceiver placement.
+comocap_add_layer(motion LINKS core)
+# sim: room layouts, the measurement model (the scenario), evaluation.
+comocap_add_layer(sim LINKS core filter motion)
 # io: the wire format, UDP, recordings, ordering and ingest.
 comocap_add_layer(io LINKS core filter PUBLIC_DEPS Threads::Threads)
 # avatar: glTF/VRM import (the only user of tinygltf, whose header includes stb_image), skinning.
 comocap_add_layer(avatar LINKS core PRIVATE_DEPS TinyGLTF::TinyGLTF PkgConfig::STB)
-# retarget: skeleton, solver, calibration, avatar retargeting, contacts.
-# retarget -> sim is the one edge against the data's direction still to remove: retarget uses
-# sim's BVH parser (sim/bvh.hpp) and transceiver placement (sim/placement.hpp) for its reference
-# skeleton; moving those two below retarget removes it.
-comocap_add_layer(retarget LINKS core avatar sim)
+# retarget: skeleton, solver, calibration, avatar retargeting, contacts. Its reference skeleton
+# uses motion's BVH parser (motion/bvh.hpp) and transceiver placement (motion/placement.hpp).
+comocap_add_layer(retarget LINKS core avatar motion)
 
 # comocap_core: every layer below the C API, the one target the API, the tool, the plugin, the
 # tests and the fuzz targets link.
-set(COMOCAP_CORE_LAYERS core filter sim io avatar retarget)
+set(COMOCAP_CORE_LAYERS core filter motion sim io avatar retarget)
 add_library(comocap_core INTERFACE)
 foreach(layer ${COMOCAP_CORE_LAYERS})
   target_link_libraries(comocap_core INTERFACE comocap_layer_${layer})

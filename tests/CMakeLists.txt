@@ -37,6 +37,7 @@ endfunction()
 
 comocap_add_layer_tests(core comocap_core)
 comocap_add_layer_tests(filter comocap_core)
+comocap_add_layer_tests(motion comocap_core)
 comocap_add_layer_tests(sim comocap_core)
 comocap_add_layer_tests(io comocap_core)
 comocap_add_layer_tests(avatar comocap_core)

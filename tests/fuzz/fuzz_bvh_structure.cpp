@@ -10,7 +10,7 @@
 
 #include "bvh_generator.hpp"
 #include "core/limits.hpp"
-#include "sim/bvh.hpp"
+#include "motion/bvh.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text = comocap::fuzz::bvh_from_bytes(data, size);

@@ -5,11 +5,11 @@
 #include <gtest/gtest.h>
 
 #include "avatar/gltf_import.hpp"
+#include "common/counting_new.hpp"
+#include "motion/bvh.hpp"
 #include "retarget/bvh_reference.hpp"
 #include "retarget/person_solver.hpp"
 #include "retarget/room.hpp"
-#include "sim/bvh.hpp"
-#include "common/counting_new.hpp"
 
 namespace comocap::retarget {
 namespace {

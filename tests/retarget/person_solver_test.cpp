@@ -4,10 +4,10 @@
 
 #include <gtest/gtest.h>
 
-#include "retarget/bvh_reference.hpp"
-#include "sim/bvh.hpp"
-#include "sim/placement.hpp"
 #include "common/counting_new.hpp"
+#include "motion/bvh.hpp"
+#include "motion/placement.hpp"
+#include "retarget/bvh_reference.hpp"
 
 namespace comocap::retarget {
 namespace {

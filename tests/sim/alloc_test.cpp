@@ -2,7 +2,7 @@
 // This binary replaces the global operator new to count allocations.
 #include <gtest/gtest.h>
 
-#include "sim/motion.hpp"
+#include "motion/motion.hpp"
 #include "sim/scenario.hpp"
 #include "common/counting_new.hpp"
 

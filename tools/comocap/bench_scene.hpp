@@ -13,8 +13,8 @@
 
 #include "core/rig.hpp"
 #include "filter/tracker.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 
 namespace comocap::bench {
 

@@ -19,9 +19,9 @@
 #include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "sim/evaluate.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
 #include "sim/scenario.hpp"
 
 namespace {

@@ -15,10 +15,10 @@
 
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "sim/bounds.hpp"
 #include "sim/evaluate.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
 #include "sim/scenario.hpp"
 
 namespace {

@@ -31,10 +31,10 @@
 #include "avatar/gltf_import.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "retarget/bvh_reference.hpp"
 #include "retarget/room.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
 #include "sim/scenario.hpp"
 
 namespace comocap::tool {

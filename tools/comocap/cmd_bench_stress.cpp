@@ -21,10 +21,10 @@
 #include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "motion/bvh.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "sim/bounds.hpp"
-#include "sim/bvh.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
 #include "sim/scenario.hpp"
 
 namespace {

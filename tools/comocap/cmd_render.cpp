@@ -26,6 +26,8 @@
 #include "filter/tracker.hpp"
 #include "io/ingest.hpp"
 #include "io/source.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "render/context.hpp"
 #include "render/frame_source.hpp"
 #include "render/image.hpp"
@@ -33,8 +35,6 @@
 #include "retarget/bvh_reference.hpp"
 #include "retarget/room.hpp"
 #include "retarget/skeleton.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
 #include "sim/scenario.hpp"
 
 namespace {

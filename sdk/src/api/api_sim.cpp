@@ -3,8 +3,8 @@
 
 #include "api/api_internal.hpp"
 #include "comocap/comocap_sim.h"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "sim/scenario.hpp"
 
 using comocap::Status;

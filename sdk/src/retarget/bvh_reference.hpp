@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "core/status.hpp"
+#include "motion/bvh.hpp"
+#include "motion/placement.hpp"
 #include "retarget/skeleton.hpp"
-#include "sim/bvh.hpp"
-#include "sim/placement.hpp"
 
 namespace comocap::retarget {
 

@@ -1,7 +1,7 @@
 #include "retarget/skeleton.hpp"
 
+#include "motion/placement.hpp"
 #include "retarget/bvh_reference.hpp"
-#include "sim/placement.hpp"
 
 #include <cmath>
 

@@ -27,8 +27,8 @@
 #include "core/rig.hpp"
 #include "core/status.hpp"
 #include "core/types.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 
 namespace comocap::sim {
 

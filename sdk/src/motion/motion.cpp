@@ -1,4 +1,4 @@
-#include "sim/motion.hpp"
+#include "motion/motion.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "core/limits.hpp"
-#include "sim/text_file.hpp"
+#include "motion/text_file.hpp"
 
 namespace comocap::sim {
 

@@ -1,4 +1,4 @@
-#include "sim/motion.hpp"
+#include "motion/motion.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>

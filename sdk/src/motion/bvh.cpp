@@ -1,4 +1,4 @@
-#include "sim/bvh.hpp"
+#include "motion/bvh.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -9,7 +9,7 @@
 #include <unordered_map>
 
 #include "core/limits.hpp"
-#include "sim/text_file.hpp"
+#include "motion/text_file.hpp"
 
 namespace comocap::sim {
 

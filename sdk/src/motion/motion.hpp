@@ -9,8 +9,8 @@
 
 #include "core/status.hpp"
 #include "core/types.hpp"
-#include "sim/bvh.hpp"
-#include "sim/placement.hpp"
+#include "motion/bvh.hpp"
+#include "motion/placement.hpp"
 
 namespace comocap::sim {
 

@@ -1,4 +1,4 @@
-#include "sim/text_file.hpp"
+#include "motion/text_file.hpp"
 
 #include <fstream>
 

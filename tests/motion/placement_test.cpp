@@ -1,4 +1,4 @@
-#include "sim/placement.hpp"
+#include "motion/placement.hpp"
 
 #include <gtest/gtest.h>
 

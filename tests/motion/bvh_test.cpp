@@ -1,4 +1,4 @@
-#include "sim/bvh.hpp"
+#include "motion/bvh.hpp"
 
 #include <gtest/gtest.h>
 

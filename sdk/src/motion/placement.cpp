@@ -1,11 +1,11 @@
-#include "sim/placement.hpp"
+#include "motion/placement.hpp"
 
 #include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "core/json_depth.hpp"
 #include "core/limits.hpp"
-#include "sim/text_file.hpp"
+#include "motion/text_file.hpp"
 
 namespace comocap::sim {
 
