@@ -90,10 +90,16 @@ endif()
 # sdk/src/<layer>. So `#include "sim/scenario.hpp"` compiles only in a target that links the sim layer
 # (tests/layers checks that a wrong include fails to build). scripts/check-architecture.sh keeps
 # the table in docs/architecture.md equal to these edges.
+# comocap_layer_include(<target> <name> [<folder>]): the folder (default sdk/src/<name>) reachable
+# as "<name>/..." from the target and whatever links it.
 function(comocap_layer_include target layer)
+  set(folder ${CMAKE_SOURCE_DIR}/sdk/src/${layer})
+  if(ARGC GREATER 2)
+    set(folder ${ARGV2})
+  endif()
   set(root ${CMAKE_BINARY_DIR}/layer-include/${layer})
   file(MAKE_DIRECTORY ${root})
-  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/sdk/src/${layer} ${root}/${layer} SYMBOLIC)
+  file(CREATE_LINK ${folder} ${root}/${layer} SYMBOLIC)
   get_target_property(type ${target} TYPE)
   if(type STREQUAL "INTERFACE_LIBRARY")
     target_include_directories(${target} INTERFACE $<BUILD_INTERFACE:${root}>)
@@ -121,8 +127,8 @@ target_compile_definitions(comocap_layer_core PUBLIC COMOCAP_BUILDING_LIBRARY)
 comocap_add_layer(filter LINKS core PUBLIC_DEPS Threads::Threads)
 # motion: motion data: BVH and CSV motion files, transceiver placement.
 comocap_add_layer(motion LINKS core)
-# sim: room layouts, the measurement model (the scenario), evaluation.
-comocap_add_layer(sim LINKS core filter motion)
+# sim: room layouts and the measurement model (the scenario).
+comocap_add_layer(sim LINKS core motion)
 # io: the wire format, UDP, recordings, ordering and ingest.
 comocap_add_layer(io LINKS core filter PUBLIC_DEPS Threads::Threads)
 # avatar: glTF/VRM import (the only user of tinygltf, whose header includes stb_image), skinning.
@@ -226,6 +232,24 @@ if(COMOCAP_BUILD_RENDER)
   endif()
 endif()
 
+# ---- the lab: what the tool, the tests, the benchmarks and the fuzz targets use, never installed
+# Evaluation against the truth and the bounds (PCRLB), the reference filters (the tests' textbook
+# EKF, the benchmarks' dense baselines), synthetic scenes and sessions (the walkers' rooms, the
+# filter tests' scenes, the I/O tests' sessions) and the renderer's synthetic frame sources. In no
+# layer and in neither shared library: the C API and the install do not contain it.
+# "lab/..." through its own include root, like a layer's.
+file(GLOB COMOCAP_LAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lab/*.cpp)
+if(NOT TARGET comocap_render)
+  list(REMOVE_ITEM COMOCAP_LAB_SOURCES ${CMAKE_SOURCE_DIR}/lab/frame_source.cpp)  # needs the renderer
+endif()
+add_library(comocap_lab STATIC ${COMOCAP_LAB_SOURCES})
+comocap_layer_include(comocap_lab lab ${CMAKE_SOURCE_DIR}/lab)
+target_link_libraries(comocap_lab PUBLIC comocap_layer_core comocap_layer_filter comocap_layer_motion
+                      comocap_layer_sim comocap_layer_io PRIVATE comocap_warnings)
+if(TARGET comocap_render)
+  target_link_libraries(comocap_lab PUBLIC comocap_render)
+endif()
+
 # ---- the command line tool -------------------------------------------------------------------
 file(GLOB COMOCAP_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/comocap/*.cpp)
 add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
@@ -233,7 +257,7 @@ add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
 set_source_files_properties(${CMAKE_SOURCE_DIR}/tools/comocap/run_info.cpp PROPERTIES COMPILE_DEFINITIONS
   "COMOCAP_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";COMOCAP_ARCH=\"${COMOCAP_ARCH}\"")
 set_target_properties(comocap_tool PROPERTIES OUTPUT_NAME comocap)
-target_link_libraries(comocap_tool PRIVATE comocap_api_static CLI11::CLI11 PkgConfig::STB comocap_warnings
+target_link_libraries(comocap_tool PRIVATE comocap_api_static comocap_lab CLI11::CLI11 PkgConfig::STB comocap_warnings
                       comocap_source_dir)
 if(TARGET comocap_render)
   target_link_libraries(comocap_tool PRIVATE comocap_render)

@@ -35,17 +35,20 @@ function(comocap_add_layer_tests layer)
   endforeach()
 endfunction()
 
-comocap_add_layer_tests(core comocap_core)
-comocap_add_layer_tests(filter comocap_core)
-comocap_add_layer_tests(motion comocap_core)
-comocap_add_layer_tests(sim comocap_core)
-comocap_add_layer_tests(io comocap_core)
-comocap_add_layer_tests(avatar comocap_core)
-comocap_add_layer_tests(retarget comocap_core)
+# The layers' tests, the lab's (tests/lab) and the tool's link the lab (comocap_lab: synthetic
+# scenes, the textbook EKF, evaluation); the api tests do not.
+comocap_add_layer_tests(core comocap_core comocap_lab)
+comocap_add_layer_tests(filter comocap_core comocap_lab)
+comocap_add_layer_tests(motion comocap_core comocap_lab)
+comocap_add_layer_tests(sim comocap_core comocap_lab)
+comocap_add_layer_tests(io comocap_core comocap_lab)
+comocap_add_layer_tests(avatar comocap_core comocap_lab)
+comocap_add_layer_tests(retarget comocap_core comocap_lab)
+comocap_add_layer_tests(lab comocap_core comocap_lab)
 comocap_add_layer_tests(api comocap)
-comocap_add_layer_tests(tool comocap_api_static)
+comocap_add_layer_tests(tool comocap_api_static comocap_lab)
 if(TARGET comocap_render)
-  comocap_add_layer_tests(render comocap_render comocap_core)  # the fixtures use every layer
+  comocap_add_layer_tests(render comocap_render comocap_core comocap_lab)  # the fixtures use every layer
 endif()
 
 # The installed package: install to a scratch prefix, then build and run a C99 program against it

@@ -5,8 +5,8 @@
 #include <algorithm>
 
 #include "common/counting_new.hpp"
-#include "filter/synthetic.hpp"
 #include "filter/tracker.hpp"
+#include "lab/filter_scene.hpp"
 
 namespace comocap::filter {
 namespace {

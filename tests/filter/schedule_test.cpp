@@ -10,8 +10,8 @@
 #include <random>
 
 #include "common/counting_new.hpp"
-#include "filter/synthetic.hpp"
 #include "filter/tracker.hpp"
+#include "lab/filter_scene.hpp"
 
 namespace comocap::filter {
 namespace {

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/recording.hpp"
-#include "io/synthetic.hpp"
+#include "lab/synthetic.hpp"
 
 namespace comocap::io {
 namespace {

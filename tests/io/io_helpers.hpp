@@ -10,8 +10,8 @@
 
 #include "filter/tracker.hpp"
 #include "io/ingest.hpp"
-#include "io/synthetic.hpp"
 #include "io/wire.hpp"
+#include "lab/synthetic.hpp"
 
 namespace comocap::io::testing {
 

@@ -16,12 +16,12 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "lab/bench_scene.hpp"
+#include "lab/evaluate.hpp"
 #include "motion/motion.hpp"
 #include "motion/placement.hpp"
-#include "sim/evaluate.hpp"
 #include "sim/scenario.hpp"
 
 namespace {
@@ -140,7 +140,7 @@ Status make_motion(const CaseSpec& c, const sim::Placement& placement, sim::Moti
   }
   COMOCAP_RETURN_IF_ERROR(comocap::bench::walkers_motion(c.users, c.seconds, kRateHz, placement, motion));
   *layout = comocap::bench::walkers_layout(4);
-  *source = "synthetic walkers of bench filter (tools/comocap/bench_scene.hpp), sampled at 120 Hz";
+  *source = "synthetic walkers of bench filter (lab/bench_scene.hpp), sampled at 120 Hz";
   return Status::ok();
 }
 

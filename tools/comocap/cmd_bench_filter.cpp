@@ -12,11 +12,11 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "bench_scene.hpp"
 #include "command.hpp"
-#include "dense_baseline.hpp"
-#include "run_info.hpp"
 #include "filter/tracker.hpp"
+#include "lab/bench_scene.hpp"
+#include "lab/dense_baseline.hpp"
+#include "run_info.hpp"
 
 namespace comocap::bench {
 namespace {

@@ -24,8 +24,8 @@
 #include "filter/tracker.hpp"
 #include "io/crc32.hpp"
 #include "io/ingest.hpp"
-#include "io/synthetic.hpp"
 #include "io/udp.hpp"
+#include "lab/synthetic.hpp"
 
 namespace {
 

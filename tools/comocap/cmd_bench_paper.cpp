@@ -15,10 +15,10 @@
 
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "lab/bounds.hpp"
+#include "lab/evaluate.hpp"
 #include "motion/motion.hpp"
 #include "motion/placement.hpp"
-#include "sim/bounds.hpp"
-#include "sim/evaluate.hpp"
 #include "sim/scenario.hpp"
 
 namespace {

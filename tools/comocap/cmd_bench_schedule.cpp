@@ -8,10 +8,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/schedule.hpp"
 #include "filter/tracker.hpp"
+#include "lab/bench_scene.hpp"
 #include "run_info.hpp"
 
 namespace comocap::bench {

@@ -36,8 +36,8 @@
 #include "io/crc32.hpp"
 #include "io/recording.hpp"
 #include "io/source.hpp"
-#include "io/synthetic.hpp"
 #include "io/udp.hpp"
+#include "lab/synthetic.hpp"
 
 namespace {
 

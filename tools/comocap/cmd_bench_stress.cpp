@@ -18,13 +18,13 @@
 
 #include <Eigen/Cholesky>
 
-#include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
+#include "lab/bench_scene.hpp"
+#include "lab/bounds.hpp"
 #include "motion/bvh.hpp"
 #include "motion/motion.hpp"
 #include "motion/placement.hpp"
-#include "sim/bounds.hpp"
 #include "sim/scenario.hpp"
 
 namespace {

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "avatar/gltf_import.hpp"
+#include "lab/frame_source.hpp"
 #include "render/context.hpp"
-#include "render/frame_source.hpp"
 #include "render/pose.hpp"
 #include "render/renderer.hpp"
 

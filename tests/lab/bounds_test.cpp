@@ -1,4 +1,4 @@
-#include "sim/bounds.hpp"
+#include "lab/bounds.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,7 @@
 // Where `comocap render` gets its frames: a FrameSource fills, per frame index, the avatars' poses
 // and placements and the overlay data. Sources backed by a recording or by the simulator with
-// retargeting live above this layer (tools/); the renderer ships one kinematic source of its own.
+// retargeting live in tools/; this one is a kinematic source (lab code: the tool and the tests only,
+// never the renderer's libraries).
 #pragma once
 
 #include <Eigen/Core>

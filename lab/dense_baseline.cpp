@@ -1,4 +1,4 @@
-#include "dense_baseline.hpp"
+#include "lab/dense_baseline.hpp"
 
 #include <Eigen/Core>
 #include <algorithm>

@@ -1,4 +1,4 @@
-#include "render/frame_source.hpp"
+#include "lab/frame_source.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>

@@ -1,5 +1,6 @@
 // Synthetic scenes for filter tests: users whose transceivers move exactly as the PV model says
-// (white-noise acceleration of spectral density q), rooms of anchors, and noisy ranges.
+// (white-noise acceleration of spectral density q), rooms of anchors, and noisy ranges. The
+// textbook EKF (lab/textbook_ekf.hpp) is built on them.
 #pragma once
 
 #include <Eigen/Cholesky>

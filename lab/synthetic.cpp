@@ -1,4 +1,4 @@
-#include "io/synthetic.hpp"
+#include "lab/synthetic.hpp"
 
 #include <cmath>
 

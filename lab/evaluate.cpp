@@ -1,4 +1,4 @@
-#include "sim/evaluate.hpp"
+#include "lab/evaluate.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
