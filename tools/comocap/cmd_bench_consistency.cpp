@@ -20,6 +20,7 @@
 #include "filter/tracker.hpp"
 #include "lab/bench_scene.hpp"
 #include "lab/evaluate.hpp"
+#include "lab/handshake.hpp"
 #include "motion/motion.hpp"
 #include "motion/placement.hpp"
 #include "sim/scenario.hpp"
@@ -132,9 +133,7 @@ struct MethodAcc {
 Status make_motion(const CaseSpec& c, const sim::Placement& placement, sim::MotionSet* motion, sim::Layout* layout,
                    std::string* source) {
   if (c.motion == "cmu-pair") {
-    const std::string dir = COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu/";
-    COMOCAP_RETURN_IF_ERROR(sim::motion_from_bvh_pair(dir + "18_01.bvh", dir + "19_01.bvh", sim::kCmuUnitM, placement, motion));
-    COMOCAP_RETURN_IF_ERROR(sim::align_pair(motion, "right_wrist", kContactM));
+    COMOCAP_RETURN_IF_ERROR(comocap::lab::cmu_handshake_motion(COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu", placement, kContactM, motion));
     *source = "samples/data/mocap/cmu/18_01.bvh + 19_01.bvh, right wrists aligned to 0.12 m (bench paper's scene)";
     return sim::make_layout("room4", layout);
   }

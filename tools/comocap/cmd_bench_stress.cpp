@@ -22,6 +22,7 @@
 #include "filter/tracker.hpp"
 #include "lab/bench_scene.hpp"
 #include "lab/bounds.hpp"
+#include "lab/handshake.hpp"
 #include "motion/bvh.hpp"
 #include "motion/motion.hpp"
 #include "motion/placement.hpp"
@@ -557,10 +558,8 @@ int run_stress(const StressArgs& a) {
   {
     MotionCase c;
     c.name = "cmu-handshake";
-    const std::string dir = COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu/";
     c.source = "samples/data/mocap/cmu/18_01.bvh + 19_01.bvh, right wrists aligned to 0.12 m";
-    if (Status s = sim::motion_from_bvh_pair(dir + "18_01.bvh", dir + "19_01.bvh", sim::kCmuUnitM, placement, &c.clean); !s) return fail(s);
-    if (Status s = sim::align_pair(&c.clean, "right_wrist", 0.12); !s) return fail(s);
+    if (Status s = comocap::lab::cmu_handshake_motion(COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu", placement, 0.12, &c.clean); !s) return fail(s);
     motions.push_back(std::move(c));
   }
   struct WalkerSpec {

@@ -27,6 +27,7 @@
 #include "io/ingest.hpp"
 #include "io/source.hpp"
 #include "lab/frame_source.hpp"
+#include "lab/handshake.hpp"
 #include "motion/motion.hpp"
 #include "motion/placement.hpp"
 #include "render/context.hpp"
@@ -102,8 +103,7 @@ Status make_handshake_source(const std::vector<const avatar::Model*>& models, st
   const std::string dir = std::string(COMOCAP_SOURCE_DIR) + "/samples/data/mocap/cmu";
   const sim::Placement placement = sim::default_placement();
   sim::MotionSet motion;
-  COMOCAP_RETURN_IF_ERROR(sim::motion_from_bvh_pair(dir + "/18_01.bvh", dir + "/19_01.bvh", sim::kCmuUnitM, placement, &motion));
-  COMOCAP_RETURN_IF_ERROR(sim::align_pair(&motion, "right_wrist", 0.12));
+  COMOCAP_RETURN_IF_ERROR(comocap::lab::cmu_handshake_motion(dir, placement, 0.12, &motion));
   sim::Layout layout;
   COMOCAP_RETURN_IF_ERROR(sim::make_layout("room4", &layout));
   COMOCAP_RETURN_IF_ERROR(retarget::sites_from_placement(placement, &src->sites_));
