@@ -1,7 +1,7 @@
 // Where `comocap render` gets its frames: a FrameSource fills, per frame index, the avatars' poses
 // and placements and the overlay data. Sources backed by a recording or by the simulator with
-// retargeting live in tools/; this one is a kinematic source (lab code: the tool and the tests only,
-// never the renderer's libraries).
+// retargeting live in tools/comocap/cmd_render.cpp; make_reach_source below is a kinematic one. Lab
+// code (comocap_lab): the tool's, in neither of the renderer's libraries.
 #pragma once
 
 #include <Eigen/Core>

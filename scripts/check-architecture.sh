@@ -2,8 +2,9 @@
 # scripts/check-architecture.sh [BUILD]: the layer table of docs/architecture.md (between
 # `<!-- architecture table layers: begin -->` and `... end -->`) against the CMake targets.
 # Runs `cmake --graphviz` on the configured build directory BUILD (default: build) and compares,
-# for every layer target (comocap_layer_*, comocap_render, the umbrella comocap_core), the targets
-# it links and its third-party libraries with the table's "links" and "third-party" columns.
+# for every layer target (comocap_layer_*, comocap_render, the umbrella comocap_core) and the lab
+# (comocap_lab), the targets it links and its third-party libraries with the table's "links" and
+# "third-party" columns. Without the renderer, a documented link to comocap_render is not expected.
 # Fails (exit 1), printing both, on any difference; called by scripts/build-docs.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,7 +20,7 @@ python3 - "$tmp/graph.dot" "$DOC" "$BUILD" <<'PY'
 import re, sys
 
 dot_path, doc_path = sys.argv[1], sys.argv[2]
-LAYER = re.compile(r"^(comocap_layer_\w+|comocap_render|comocap_core)$")
+LAYER = re.compile(r"^(comocap_layer_\w+|comocap_render|comocap_core|comocap_lab)$")
 # cmake --graphviz: solid = PUBLIC, dotted = PRIVATE, dashed = INTERFACE; `// from -> to` names them.
 OPTIONAL = {"comocap_render"}  # COMOCAP_BUILD_RENDER=OFF builds no renderer
 KIND = {"": "", "dotted": " (private)", "dashed": " (interface)"}
@@ -59,6 +60,10 @@ for row in rows[2:]:
     cells = [c.strip() for c in row.strip().strip("|").split("|")]
     target = cells[0].strip("`")
     documented[target] = {"links": items(cells[2]), "third-party": items(cells[3])}
+
+for target in OPTIONAL - set(edges):  # not built: no target links it either
+    for row in documented.values():
+        row["links"] = {l for l in row["links"] if re.sub(r" \(\w+\)$", "", l) != target}
 
 bad = False
 for target in sorted(set(edges) | set(documented)):

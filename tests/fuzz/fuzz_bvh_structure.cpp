@@ -2,7 +2,7 @@
 // builds a BVH from them - deep nesting and thousands of siblings from a few bytes, duplicate
 // names, absurd declared frame counts, odd channel lists, numbers at the edges. The parser must
 // refuse or accept every one without crashing, within its limits, and what it accepts must be
-// consistent. The corpus (tests/fuzz/corpus/bvh_structure/) is replayed by tests/sim/bvh_test.cpp.
+// consistent. The corpus (tests/fuzz/corpus/bvh_structure/) is replayed by tests/motion/bvh_test.cpp.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
