@@ -125,9 +125,9 @@ target_include_directories(comocap_layer_core PUBLIC $<BUILD_INTERFACE:${CMAKE_S
 target_compile_definitions(comocap_layer_core PUBLIC COMOCAP_BUILDING_LIBRARY)
 # filter: the tracker (motion and range models, the steps, observability).
 comocap_add_layer(filter LINKS core PUBLIC_DEPS Threads::Threads)
-# motion: motion data: BVH and CSV motion files, transceiver placement.
+# motion: motion data: BVH and CSV motion files, transceiver placement and room layouts.
 comocap_add_layer(motion LINKS core)
-# sim: room layouts and the measurement model (the scenario).
+# sim: the measurement model (the scenario: simulated ranges, headset fixes, truth).
 comocap_add_layer(sim LINKS core motion)
 # io: the wire format, UDP, recordings, ordering and ingest.
 comocap_add_layer(io LINKS core filter PUBLIC_DEPS Threads::Threads)
