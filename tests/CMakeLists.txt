@@ -73,20 +73,28 @@ set_tests_properties(version_consistency PROPERTIES LABELS version)
 
 # The layers' boundaries (CMakeLists.txt, docs/architecture.md): a source compiled against the
 # filter layer only finds filter's and core's headers, and fails to build when it includes
-# retarget's (header not found). Object libraries, out of `all`, built by the tests themselves.
+# retarget's (header not found); one compiled against every layer (comocap_core, what the C API
+# is built from) fails when it includes the lab's. Object libraries, out of `all`, built by the
+# tests themselves.
 foreach(probe wrong right)
   add_library(layer_probe_${probe}_include OBJECT EXCLUDE_FROM_ALL
               ${CMAKE_CURRENT_SOURCE_DIR}/layers/${probe}_include.cpp)
   target_link_libraries(layer_probe_${probe}_include PRIVATE comocap_layer_filter)
 endforeach()
+add_library(layer_probe_lab_include OBJECT EXCLUDE_FROM_ALL ${CMAKE_CURRENT_SOURCE_DIR}/layers/lab_include.cpp)
+target_link_libraries(layer_probe_lab_include PRIVATE comocap_core)
 add_test(NAME layer_boundary_wrong_include
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
           -DTARGET=layer_probe_wrong_include -DEXPECT=fail -DHEADER=retarget/skeleton.hpp
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_include.cmake)
+add_test(NAME layer_boundary_lab_include
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+          -DTARGET=layer_probe_lab_include -DEXPECT=fail -DHEADER=lab/evaluate.hpp
           -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_include.cmake)
 add_test(NAME layer_boundary_right_include
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
           -DTARGET=layer_probe_right_include -DEXPECT=pass
           -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_include.cmake)
-# Both run the build tool on this tree: one at a time.
-set_tests_properties(layer_boundary_wrong_include layer_boundary_right_include PROPERTIES
+# All three run the build tool on this tree: one at a time.
+set_tests_properties(layer_boundary_wrong_include layer_boundary_lab_include layer_boundary_right_include PROPERTIES
                      LABELS layers RESOURCE_LOCK comocap_build_tree TIMEOUT 300)
