@@ -1,8 +1,8 @@
-// The CMU handshake the benchmarks and `comocap render --scenario handshake` start from: subjects
-// 18 and 19 of the CMU set (<dir>/18_01.bvh and <dir>/19_01.bvh, sim::kCmuUnitM) wearing
-// `placement`, their right wrists brought to `contact_m` apart at the closest frame
-// (sim::align_pair). `comocap bench paper` and `bench retarget` take the files, wrists and contact
-// from their options and build it themselves.
+// The CMU handshake the benchmarks, `comocap render --scenario handshake` and the scenario's
+// allocation test start from: subjects 18 and 19 of the CMU set (<dir>/18_01.bvh and
+// <dir>/19_01.bvh, sim::kCmuUnitM) wearing `placement`, the second shifted so that the closest
+// distance between their right wrists is `contact_m` (sim::align_pair). `comocap bench paper` and
+// `bench retarget` take the files, wrists and contact from their options and build it themselves.
 #pragma once
 
 #include <string>

@@ -2,6 +2,7 @@
 // This binary replaces the global operator new to count allocations.
 #include <gtest/gtest.h>
 
+#include "lab/handshake.hpp"
 #include "motion/motion.hpp"
 #include "sim/scenario.hpp"
 #include "common/counting_new.hpp"
@@ -11,11 +12,7 @@ namespace {
 
 void expect_no_allocation(const ScenarioOptions& options) {
   MotionSet m;
-  ASSERT_TRUE(motion_from_bvh_pair(COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/18_01.bvh",
-                                   COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu/19_01.bvh", kCmuUnitM,
-                                   default_placement(), &m)
-                  .is_ok());
-  ASSERT_TRUE(align_pair(&m, "right_wrist", 0.12).is_ok());
+  ASSERT_TRUE(lab::cmu_handshake_motion(COMOCAP_SAMPLE_DATA_DIR "/mocap/cmu", default_placement(), 0.12, &m).is_ok());
   Layout l;
   ASSERT_TRUE(make_layout("room4", &l).is_ok());
   std::unique_ptr<Scenario> s;
