@@ -82,8 +82,8 @@ if((COMOCAP_SANITIZE OR COMOCAP_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang"
 endif()
 
 # ---- the layers: one static library per folder of sdk/src ----------------------------------
-# The data's way (docs/architecture.md): core -> filter -> sim, io; core -> motion -> sim,
-# retarget; core -> avatar -> retarget. No layer links against that direction. Each
+# The data's way (docs/architecture.md): core -> filter -> io; core -> motion -> sim, retarget;
+# core -> avatar -> retarget. No layer links against that direction. Each
 # layer links PUBLIC exactly the layers it includes, and its headers are reachable only through
 # its target: sdk/src is on no include path; each layer gets an include root of its own in the
 # build tree, ${CMAKE_BINARY_DIR}/layer-include/<layer>/, holding one link <layer> ->
@@ -235,8 +235,9 @@ endif()
 # ---- the lab: what the tool, the tests, the benchmarks and the fuzz targets use, never installed
 # Evaluation against the truth and the bounds (PCRLB), the reference filters (the tests' textbook
 # EKF, the benchmarks' dense baselines), synthetic scenes and sessions (the walkers' rooms, the
-# filter tests' scenes, the I/O tests' sessions) and the renderer's synthetic frame sources. In no
-# layer and in neither shared library: the C API and the install do not contain it.
+# filter tests' scenes, the CMU handshake, the I/O tests' sessions) and the frame sources of
+# `comocap render` (with the renderer only). In no layer and in neither shared library: the C API
+# and the install do not contain it.
 # "lab/..." through its own include root, like a layer's.
 file(GLOB COMOCAP_LAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lab/*.cpp)
 if(NOT TARGET comocap_render)
