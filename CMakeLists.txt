@@ -82,17 +82,24 @@ if((COMOCAP_SANITIZE OR COMOCAP_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang"
 endif()
 
 # ---- the layers: one static library per folder of sdk/src ----------------------------------
-# The data's way (docs/architecture.md): core -> filter -> sim, io -> avatar -> retarget. Each
+# The data's way (docs/architecture.md): core -> filter -> io; core -> motion -> sim, retarget;
+# core -> avatar -> retarget. No layer links against that direction. Each
 # layer links PUBLIC exactly the layers it includes, and its headers are reachable only through
 # its target: sdk/src is on no include path; each layer gets an include root of its own in the
 # build tree, ${CMAKE_BINARY_DIR}/layer-include/<layer>/, holding one link <layer> ->
-# sdk/src/<layer>. So `#include "sim/bvh.hpp"` compiles only in a target that links the sim layer
+# sdk/src/<layer>. So `#include "sim/scenario.hpp"` compiles only in a target that links the sim layer
 # (tests/layers checks that a wrong include fails to build). scripts/check-architecture.sh keeps
 # the table in docs/architecture.md equal to these edges.
+# comocap_layer_include(<target> <name> [<folder>]): the folder (default sdk/src/<name>) reachable
+# as "<name>/..." from the target and whatever links it.
 function(comocap_layer_include target layer)
+  set(folder ${CMAKE_SOURCE_DIR}/sdk/src/${layer})
+  if(ARGC GREATER 2)
+    set(folder ${ARGV2})
+  endif()
   set(root ${CMAKE_BINARY_DIR}/layer-include/${layer})
   file(MAKE_DIRECTORY ${root})
-  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/sdk/src/${layer} ${root}/${layer} SYMBOLIC)
+  file(CREATE_LINK ${folder} ${root}/${layer} SYMBOLIC)
   get_target_property(type ${target} TYPE)
   if(type STREQUAL "INTERFACE_LIBRARY")
     target_include_directories(${target} INTERFACE $<BUILD_INTERFACE:${root}>)
@@ -118,21 +125,21 @@ target_include_directories(comocap_layer_core PUBLIC $<BUILD_INTERFACE:${CMAKE_S
 target_compile_definitions(comocap_layer_core PUBLIC COMOCAP_BUILDING_LIBRARY)
 # filter: the tracker (motion and range models, the steps, observability).
 comocap_add_layer(filter LINKS core PUBLIC_DEPS Threads::Threads)
-# sim: BVH and CSV motion, placement, rooms, the measurement model, evaluation.
-comocap_add_layer(sim LINKS core filter)
+# motion: motion data: BVH and CSV motion files, transceiver placement and room layouts.
+comocap_add_layer(motion LINKS core)
+# sim: the measurement model (the scenario: simulated ranges, headset fixes, truth).
+comocap_add_layer(sim LINKS core motion)
 # io: the wire format, UDP, recordings, ordering and ingest.
 comocap_add_layer(io LINKS core filter PUBLIC_DEPS Threads::Threads)
 # avatar: glTF/VRM import (the only user of tinygltf, whose header includes stb_image), skinning.
 comocap_add_layer(avatar LINKS core PRIVATE_DEPS TinyGLTF::TinyGLTF PkgConfig::STB)
-# retarget: skeleton, solver, calibration, avatar retargeting, contacts.
-# retarget -> sim is the one edge against the data's direction still to remove: retarget uses
-# sim's BVH parser (sim/bvh.hpp) and transceiver placement (sim/placement.hpp) for its reference
-# skeleton; moving those two below retarget removes it.
-comocap_add_layer(retarget LINKS core avatar sim)
+# retarget: skeleton, solver, calibration, avatar retargeting, contacts. Its reference skeleton
+# uses motion's BVH parser (motion/bvh.hpp) and transceiver placement (motion/placement.hpp).
+comocap_add_layer(retarget LINKS core avatar motion)
 
 # comocap_core: every layer below the C API, the one target the API, the tool, the plugin, the
 # tests and the fuzz targets link.
-set(COMOCAP_CORE_LAYERS core filter sim io avatar retarget)
+set(COMOCAP_CORE_LAYERS core filter motion sim io avatar retarget)
 add_library(comocap_core INTERFACE)
 foreach(layer ${COMOCAP_CORE_LAYERS})
   target_link_libraries(comocap_core INTERFACE comocap_layer_${layer})
@@ -225,6 +232,25 @@ if(COMOCAP_BUILD_RENDER)
   endif()
 endif()
 
+# ---- the lab: what the tool, the tests, the benchmarks and the fuzz targets use, never installed
+# Evaluation against the truth and the bounds (PCRLB), the reference filters (the tests' textbook
+# EKF, the benchmarks' dense baselines), synthetic scenes and sessions (the walkers' rooms, the
+# filter tests' scenes, the CMU handshake, the I/O tests' sessions) and the frame sources of
+# `comocap render` (with the renderer only). In no layer and in neither shared library: the C API
+# and the install do not contain it.
+# "lab/..." through its own include root, like a layer's.
+file(GLOB COMOCAP_LAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lab/*.cpp)
+if(NOT TARGET comocap_render)
+  list(REMOVE_ITEM COMOCAP_LAB_SOURCES ${CMAKE_SOURCE_DIR}/lab/frame_source.cpp)  # needs the renderer
+endif()
+add_library(comocap_lab STATIC ${COMOCAP_LAB_SOURCES})
+comocap_layer_include(comocap_lab lab ${CMAKE_SOURCE_DIR}/lab)
+target_link_libraries(comocap_lab PUBLIC comocap_layer_core comocap_layer_filter comocap_layer_motion
+                      comocap_layer_sim comocap_layer_io PRIVATE comocap_warnings)
+if(TARGET comocap_render)
+  target_link_libraries(comocap_lab PUBLIC comocap_render)
+endif()
+
 # ---- the command line tool -------------------------------------------------------------------
 file(GLOB COMOCAP_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/comocap/*.cpp)
 add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
@@ -232,7 +258,7 @@ add_executable(comocap_tool ${COMOCAP_TOOL_SOURCES})
 set_source_files_properties(${CMAKE_SOURCE_DIR}/tools/comocap/run_info.cpp PROPERTIES COMPILE_DEFINITIONS
   "COMOCAP_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";COMOCAP_ARCH=\"${COMOCAP_ARCH}\"")
 set_target_properties(comocap_tool PROPERTIES OUTPUT_NAME comocap)
-target_link_libraries(comocap_tool PRIVATE comocap_api_static CLI11::CLI11 PkgConfig::STB comocap_warnings
+target_link_libraries(comocap_tool PRIVATE comocap_api_static comocap_lab CLI11::CLI11 PkgConfig::STB comocap_warnings
                       comocap_source_dir)
 if(TARGET comocap_render)
   target_link_libraries(comocap_tool PRIVATE comocap_render)

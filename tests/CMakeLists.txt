@@ -35,16 +35,20 @@ function(comocap_add_layer_tests layer)
   endforeach()
 endfunction()
 
-comocap_add_layer_tests(core comocap_core)
-comocap_add_layer_tests(filter comocap_core)
-comocap_add_layer_tests(sim comocap_core)
-comocap_add_layer_tests(io comocap_core)
-comocap_add_layer_tests(avatar comocap_core)
-comocap_add_layer_tests(retarget comocap_core)
+# The layers' tests, the lab's (tests/lab) and the tool's link the lab (comocap_lab: synthetic
+# scenes, the textbook EKF, evaluation); the api tests do not.
+comocap_add_layer_tests(core comocap_core comocap_lab)
+comocap_add_layer_tests(filter comocap_core comocap_lab)
+comocap_add_layer_tests(motion comocap_core comocap_lab)
+comocap_add_layer_tests(sim comocap_core comocap_lab)
+comocap_add_layer_tests(io comocap_core comocap_lab)
+comocap_add_layer_tests(avatar comocap_core comocap_lab)
+comocap_add_layer_tests(retarget comocap_core comocap_lab)
+comocap_add_layer_tests(lab comocap_core comocap_lab)
 comocap_add_layer_tests(api comocap)
-comocap_add_layer_tests(tool comocap_api_static)
+comocap_add_layer_tests(tool comocap_api_static comocap_lab)
 if(TARGET comocap_render)
-  comocap_add_layer_tests(render comocap_render comocap_core)  # the fixtures use every layer
+  comocap_add_layer_tests(render comocap_render comocap_core comocap_lab)  # the fixtures use every layer
 endif()
 
 # The installed package: install to a scratch prefix, then build and run a C99 program against it
@@ -77,20 +81,28 @@ set_tests_properties(api_registry_up_to_date PROPERTIES LABELS version)
 
 # The layers' boundaries (CMakeLists.txt, docs/architecture.md): a source compiled against the
 # filter layer only finds filter's and core's headers, and fails to build when it includes
-# retarget's (header not found). Object libraries, out of `all`, built by the tests themselves.
+# retarget's (header not found); one compiled against every layer (comocap_core, what the C API
+# is built from) fails when it includes the lab's. Object libraries, out of `all`, built by the
+# tests themselves.
 foreach(probe wrong right)
   add_library(layer_probe_${probe}_include OBJECT EXCLUDE_FROM_ALL
               ${CMAKE_CURRENT_SOURCE_DIR}/layers/${probe}_include.cpp)
   target_link_libraries(layer_probe_${probe}_include PRIVATE comocap_layer_filter)
 endforeach()
+add_library(layer_probe_lab_include OBJECT EXCLUDE_FROM_ALL ${CMAKE_CURRENT_SOURCE_DIR}/layers/lab_include.cpp)
+target_link_libraries(layer_probe_lab_include PRIVATE comocap_core)
 add_test(NAME layer_boundary_wrong_include
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
           -DTARGET=layer_probe_wrong_include -DEXPECT=fail -DHEADER=retarget/skeleton.hpp
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_include.cmake)
+add_test(NAME layer_boundary_lab_include
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+          -DTARGET=layer_probe_lab_include -DEXPECT=fail -DHEADER=lab/evaluate.hpp
           -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_include.cmake)
 add_test(NAME layer_boundary_right_include
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
           -DTARGET=layer_probe_right_include -DEXPECT=pass
           -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_include.cmake)
-# Both run the build tool on this tree: one at a time.
-set_tests_properties(layer_boundary_wrong_include layer_boundary_right_include PROPERTIES
+# All three run the build tool on this tree: one at a time.
+set_tests_properties(layer_boundary_wrong_include layer_boundary_lab_include layer_boundary_right_include PROPERTIES
                      LABELS layers RESOURCE_LOCK comocap_build_tree TIMEOUT 300)

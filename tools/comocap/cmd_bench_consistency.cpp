@@ -16,12 +16,13 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "bench_scene.hpp"
 #include "command.hpp"
 #include "filter/tracker.hpp"
-#include "sim/evaluate.hpp"
-#include "sim/motion.hpp"
-#include "sim/placement.hpp"
+#include "lab/bench_scene.hpp"
+#include "lab/evaluate.hpp"
+#include "lab/handshake.hpp"
+#include "motion/motion.hpp"
+#include "motion/placement.hpp"
 #include "sim/scenario.hpp"
 
 namespace {
@@ -132,15 +133,13 @@ struct MethodAcc {
 Status make_motion(const CaseSpec& c, const sim::Placement& placement, sim::MotionSet* motion, sim::Layout* layout,
                    std::string* source) {
   if (c.motion == "cmu-pair") {
-    const std::string dir = COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu/";
-    COMOCAP_RETURN_IF_ERROR(sim::motion_from_bvh_pair(dir + "18_01.bvh", dir + "19_01.bvh", sim::kCmuUnitM, placement, motion));
-    COMOCAP_RETURN_IF_ERROR(sim::align_pair(motion, "right_wrist", kContactM));
+    COMOCAP_RETURN_IF_ERROR(comocap::lab::cmu_handshake_motion(COMOCAP_SOURCE_DIR "/samples/data/mocap/cmu", placement, kContactM, motion));
     *source = "samples/data/mocap/cmu/18_01.bvh + 19_01.bvh, right wrists aligned to 0.12 m (bench paper's scene)";
     return sim::make_layout("room4", layout);
   }
   COMOCAP_RETURN_IF_ERROR(comocap::bench::walkers_motion(c.users, c.seconds, kRateHz, placement, motion));
   *layout = comocap::bench::walkers_layout(4);
-  *source = "synthetic walkers of bench filter (tools/comocap/bench_scene.hpp), sampled at 120 Hz";
+  *source = "synthetic walkers of bench filter (lab/bench_scene.hpp), sampled at 120 Hz";
   return Status::ok();
 }
 
