@@ -19,6 +19,15 @@ option(COMOCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(COMOCAP_BUILD_RENDER "Build the OpenGL renderer (OSMesa and GLFW)" ON)
 option(COMOCAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(COMOCAP_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+# Precompiled GoogleTest and Eigen headers, shared by every test executable: about 2 s of parsing
+# saved per test source. Off under a compiler launcher (ccache does not cache PCH builds unless
+# configured for them), so that incremental developer builds keep their cache hits.
+if(CMAKE_CXX_COMPILER_LAUNCHER)
+  set(comocap_pch_default OFF)
+else()
+  set(comocap_pch_default ON)
+endif()
+option(COMOCAP_TEST_PCH "Precompile the GoogleTest and Eigen headers for the tests" ${comocap_pch_default})
 set(COMOCAP_ARCH "" CACHE STRING "Value for -march (empty = compiler default; 'native' for local benchmarks)")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

@@ -1,6 +1,25 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The tests' compile definitions (one set for every test executable, so that they can share one
+# precompiled header).
+set(COMOCAP_TEST_DEFINITIONS
+  COMOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data"
+  COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"  # fixtures; the libraries do not have it
+  COMOCAP_TEST_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders"
+  COMOCAP_PROJECT_VERSION="${PROJECT_VERSION}")
+if(COMOCAP_TEST_PCH)
+  # An executable (with gtest_main, no test of its own), so that it is compiled with the tests'
+  # flags (-fPIE): GCC uses a precompiled header only under the options it was made with.
+  add_executable(comocap_test_pch ${CMAKE_CURRENT_SOURCE_DIR}/common/pch.cpp)
+  target_link_libraries(comocap_test_pch PRIVATE GTest::gtest_main Eigen3::Eigen comocap_warnings)
+  target_compile_definitions(comocap_test_pch PRIVATE ${COMOCAP_TEST_DEFINITIONS})
+  target_precompile_headers(comocap_test_pch PRIVATE <gtest/gtest.h> <Eigen/Core> <Eigen/Dense>
+                            <algorithm> <cmath> <cstdint> <memory> <string> <vector>)
+endif()
+
 # One GoogleTest executable per test file: tests/<layer>/<module>_test.cpp -> test_<layer>_<module>.
 # Layers link what they test: api tests see only the shared library's C API.
 function(comocap_add_layer_tests layer)
@@ -15,13 +34,11 @@ function(comocap_add_layer_tests layer)
     add_executable(${target} ${src})
     target_link_libraries(${target} PRIVATE GTest::gtest_main comocap_warnings ${ARGN})
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-    target_compile_definitions(${target} PRIVATE
-      COMOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-      COMOCAP_SAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/samples/data"
-      COMOCAP_BINARY_DIR="${CMAKE_BINARY_DIR}"
-      COMOCAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"  # fixtures; the libraries do not have it
-      COMOCAP_TEST_SHADER_DIR="${CMAKE_SOURCE_DIR}/shaders"
-      COMOCAP_PROJECT_VERSION="${PROJECT_VERSION}")
+    target_compile_definitions(${target} PRIVATE ${COMOCAP_TEST_DEFINITIONS})
+    if(COMOCAP_TEST_PCH)
+      target_link_libraries(${target} PRIVATE Eigen3::Eigen)  # the precompiled header's includes
+      target_precompile_headers(${target} REUSE_FROM comocap_test_pch)
+    endif()
     # One label a test (gtest_discover_tests of this CMake does not keep a list of them): the
     # layer; "render" for the GL tests of the public API (make sanitize leaves GL out); "bench" for
     # whole benchmark runs, seconds in Release and minutes under the sanitizers (left out there too).
