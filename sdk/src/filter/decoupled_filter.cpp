@@ -19,8 +19,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/limits.hpp"
 #include "filter/range_model.hpp"
-#include "filter/tracker.hpp"
+#include "filter/decoupled_filter.hpp"
+#include "filter/initialisation.hpp"
+#include "filter/motion_model.hpp"
+#include "filter/observability.hpp"
 #include "filter/worker_pool.hpp"
 
 namespace comocap::filter {
@@ -35,12 +39,121 @@ bool cholesky_in_place(Eigen::Ref<Eigen::MatrixXd> a) {
 }
 }
 
-bool Tracker::linearise_side(const QueuedRange& q, int side, double t_step,
+size_t DecoupledFilter::reference_slots(const TrackerConfig& config, size_t users) {
+  if (users <= 1) return 0;
+  size_t refs = users - 1;
+  if (MethodPolicy::of(config.method).selects && config.max_reference_users > 0) {
+    refs = std::min<size_t>(refs, config.max_reference_users);
+  }
+  const size_t cap = config.reference_workspaces ? config.reference_workspaces : limits::kReferenceWorkspaces;
+  return std::max<size_t>(1, std::min(refs, cap));
+}
+
+DecoupledFilter::DecoupledFilter(const FilterContext& c, size_t slots)
+    : c_(c),
+      config_(*c.config),
+      policy_(*c.policy),
+      s_(*c.state),
+      body_(c.state->body),
+      node_(c.state->node),
+      user_first_(c.state->user_first),
+      user_count_(c.state->user_count),
+      x_(c.state->x),
+      initialised_(c.state->initialised),
+      ranges_(c.queue->ranges()),
+      fixes_(c.queue->fixes()),
+      monitor_(*c.monitor),
+      diag_(*c.diag),
+      init_(*c.init) {
+  const size_t users = s_.users();
+  blocks_.resize(users);
+  int max_count = 0;
+  for (size_t u = 0; u < users; ++u) {
+    UserBlock& b = blocks_[u];
+    b.offset = 6 * user_first_[u];
+    b.size = 6 * user_count_[u];
+    b.P = Eigen::MatrixXd::Zero(b.size, b.size);
+    b.info = b.P;
+    b.g = b.tmp = Eigen::VectorXd::Zero(b.size);
+    b.coords.reserve(static_cast<size_t>(b.size));
+    max_count = std::max(max_count, user_count_[u]);
+  }
+  // Workspaces per thread taking part, for the largest user as target and as reference.
+  const Eigen::Index S = 6 * max_count, E = 3 * max_count;
+  workspaces_.resize(std::max<uint32_t>(config_.threads, 1));
+  for (Workspace& ws : workspaces_) {
+    ws.slots.resize(slots);
+    for (ReferenceSlot& slot : ws.slots) {
+      slot.cross_buf = Eigen::VectorXd::Zero(S * E);
+      slot.ee_buf = Eigen::VectorXd::Zero(E * E);
+      slot.ge_buf = Eigen::VectorXd::Zero(E);
+    }
+    ws.bound.reserve(slots);
+    ws.batch.reserve(slots);
+    ws.L = ws.M = ws.W = Eigen::VectorXd::Zero(S * S);
+    ws.info_pp = Eigen::VectorXd::Zero((S / 2) * (S / 2));
+    ws.Le = ws.Me = ws.Xe = Eigen::VectorXd::Zero(E * E);
+    ws.G = Eigen::VectorXd::Zero(S * E);
+    ws.tmp = Eigen::VectorXd::Zero(E);
+    ws.coords.reserve(static_cast<size_t>(E));
+  }
+  done_.assign(config_.max_pending, 0);
+  sides_.resize(2 * static_cast<size_t>(config_.max_pending));
+  side_done_.assign(2 * static_cast<size_t>(config_.max_pending), 0);
+  side_start_.assign(users + 1, 0u);
+  side_fill_.assign(users, 0u);
+  if (policy_.selects) candidates_.resize(2 * static_cast<size_t>(config_.max_pending));
+  refs_.reset(users, config_.max_reference_users, policy_.selects);
+  if (config_.threads > 1) pool_ = std::make_unique<WorkerPool>(config_.threads - 1);
+}
+
+DecoupledFilter::~DecoupledFilter() = default;
+
+void DecoupledFilter::start_body(int body, double p_sigma, double v_sigma) {
+  UserBlock& b = blocks_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)];
+  const Eigen::Index l = 6 * body - b.offset;
+  b.P.middleRows(l, 6).setZero();
+  b.P.middleCols(l, 6).setZero();
+  b.P.block<3, 3>(l, l).diagonal().setConstant(p_sigma * p_sigma);
+  b.P.block<3, 3>(l + 3, l + 3).diagonal().setConstant(v_sigma * v_sigma);
+}
+
+void DecoupledFilter::predict(double dt) {
+  for (size_t u = 0; u < blocks_.size(); ++u) {
+    UserBlock& b = blocks_[u];
+    predict_in_place(x_.segment(b.offset, b.size), b.P, dt, config_.process_noise_q,
+                     initialised_.data() + user_first_[u]);
+  }
+}
+
+Eigen::Index DecoupledFilter::local_offset(int body) const {
+  return 6 * (body - user_first_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)]);
+}
+
+Mat3 DecoupledFilter::position_covariance(int body) const {
+  const UserBlock& b = blocks_[static_cast<size_t>(body_[static_cast<size_t>(body)].user)];
+  const Eigen::Index l = local_offset(body);
+  return b.P.block<3, 3>(l, l);
+}
+
+Mat3 DecoupledFilter::position_cross_covariance(int a, int b) const {
+  const int ua = body_[static_cast<size_t>(a)].user, ub = body_[static_cast<size_t>(b)].user;
+  if (ua != ub) return Mat3::Zero();  // users' filters are independent in this structure
+  return blocks_[static_cast<size_t>(ua)].P.block<3, 3>(local_offset(a), local_offset(b));
+}
+
+Eigen::MatrixXd DecoupledFilter::covariance() const {
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(x_.size(), x_.size());
+  for (const UserBlock& b : blocks_) P.block(b.offset, b.offset, b.size, b.size) = b.P;
+  return P;
+}
+
+bool DecoupledFilter::linearise_side(const QueuedRange& q, int side, double t_step,
                              Eigen::Matrix<double, 12, 1>* h, int* body_self, int* body_same,
                              double* innovation, double* variance, double* prior_variance) const {
   const int self_node = side == 0 ? q.a : q.b, other_node = side == 0 ? q.b : q.a;
-  const Node& ns = node_[static_cast<size_t>(self_node)];
-  const Node& no = node_[static_cast<size_t>(other_node)];
+  const FilterState::Node& ns = node_[static_cast<size_t>(self_node)];
+  const FilterState::Node& no = node_[static_cast<size_t>(other_node)];
   *body_self = ns.body;
   *body_same = -1;
   if (ns.body < 0) return false;
@@ -85,7 +198,7 @@ bool Tracker::linearise_side(const QueuedRange& q, int side, double t_step,
   return true;
 }
 
-void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Workspace& ws) {
+void DecoupledFilter::accumulate_side(const QueuedRange& q, int side, double t_step, Workspace& ws) {
   Eigen::Matrix<double, 12, 1> h;
   int self = -1, same = -1;
   double y = 0.0, r = 0.0, hph = 0.0;
@@ -98,7 +211,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
   const double nis = y * y / (hph + r);
   const bool gated = config_.gate_chi2 > 0.0 && nis > config_.gate_chi2;
   monitor_.add_innovation(q.m.time, user, nis, gated);
-  count_gate(self, gated);  // self belongs to user, whose worker alone runs this
+  init_.count_gate(self, gated);  // self belongs to user, whose worker alone runs this
   if (gated) {
     flag |= kGated;
     return;
@@ -109,7 +222,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
   b.touched = true;
   if (q.m.time != t_step) b.velocity_info = true;
   const Eigen::Index la = 6 * self - b.offset;
-  const Node& far_end = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
+  const FilterState::Node& far_end = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
   const bool inter = far_end.body >= 0 && same < 0;
   // An inter-user range updates both users' filters, which then share its noise without knowing
   // it (their later cross-correlation is not kept). Each side takes half of its information, so
@@ -117,7 +230,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
   const double w = inter ? kDecoupledInterShare / r : 1.0 / r;
   b.info.block<6, 6>(la, la).noalias() += (w * h.head<6>()) * h.head<6>().transpose();
   b.g.segment<6>(la) += (w * y) * h.head<6>();
-  const Node& other = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
+  const FilterState::Node& other = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
   if (other.body >= 0 && same < 0) {
     // Inter-user: the reference's position error e_b enters as -u^T e_b; keep its terms to
     // marginalise over the reference user's whole position covariance at the end of the step.
@@ -134,7 +247,7 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
     b.info.block<6, 6>(lb, la).noalias() += (w * h.tail<6>()) * h.head<6>().transpose();
     b.g.segment<6>(lb) += (w * y) * h.tail<6>();
   }
-  const Node& no = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
+  const FilterState::Node& no = node_[static_cast<size_t>(side == 0 ? q.b : q.a)];
   if (no.body < 0) {
     monitor_.add_anchor_range(q.m.time, self, x_.segment<3>(6 * self), h.head<3>(), r);
   } else if (same < 0) {
@@ -142,13 +255,13 @@ void Tracker::accumulate_side(const QueuedRange& q, int side, double t_step, Wor
   }
 }
 
-void Tracker::accumulate_fix(const QueuedFix& q) {
+void DecoupledFilter::accumulate_fix(const QueuedFix& q) {
   const int body = q.body;
   if (!initialised_[static_cast<size_t>(body)]) return;
   const int user = body_[static_cast<size_t>(body)].user;
   UserBlock& b = blocks_[static_cast<size_t>(user)];
   const Eigen::Index l = 6 * body - b.offset;
-  const double d = q.f.time - time_;
+  const double d = q.f.time - step_time_;
   Eigen::Matrix<double, 3, 6> H;
   H << Mat3::Identity(), d * Mat3::Identity();
   const Eigen::Matrix<double, 6, 1> xs = x_.segment<6>(6 * body);
@@ -161,7 +274,7 @@ void Tracker::accumulate_fix(const QueuedFix& q) {
     return;
   }
   const double nis3 = y.dot(sllt.solve(y));
-  if (gate_chi2_3_ > 0.0 && nis3 > gate_chi2_3_) {
+  if (c_.gate_chi2_3 > 0.0 && nis3 > c_.gate_chi2_3) {
     ++diag_.gated;
     ++diag_.total_gated;
     monitor_.add_innovation(q.f.time, user, nis3 / 3.0, true);
@@ -179,7 +292,7 @@ void Tracker::accumulate_fix(const QueuedFix& q) {
   monitor_.add_fix(q.f.time, body, x_.segment<3>(6 * body), Rinv);
 }
 
-Tracker::ReferenceSlot* Tracker::reference_slot(Workspace& ws, int ref_user, Eigen::Index rows) {
+DecoupledFilter::ReferenceSlot* DecoupledFilter::reference_slot(Workspace& ws, int ref_user, Eigen::Index rows) {
   if (!ws.batch.empty()) {
     // A batch past the slots: slot i holds batch[i]; other references wait for their batch.
     const auto it = std::lower_bound(ws.batch.begin(), ws.batch.end(), ref_user);
@@ -202,7 +315,7 @@ Tracker::ReferenceSlot* Tracker::reference_slot(Workspace& ws, int ref_user, Eig
   return &slot;
 }
 
-void Tracker::add_reference_terms(ReferenceSlot& slot, Eigen::Index la, Eigen::Index le,
+void DecoupledFilter::add_reference_terms(ReferenceSlot& slot, Eigen::Index la, Eigen::Index le,
                                   const Eigen::Matrix<double, 12, 1>& h, double w, double y) {
   const Vec3 u = h.head<3>();
   slot.cross().block<6, 3>(la, le).noalias() -= (w * h.head<6>()) * u.transpose();
@@ -210,14 +323,14 @@ void Tracker::add_reference_terms(ReferenceSlot& slot, Eigen::Index la, Eigen::I
   slot.ge().segment<3>(le) -= (w * y) * u;
 }
 
-void Tracker::release_slot(ReferenceSlot& slot) {
+void DecoupledFilter::release_slot(ReferenceSlot& slot) {
   slot.cross().setZero();
   slot.ee().setZero();
   slot.ge().setZero();
   slot.user = -1;
 }
 
-void Tracker::marginalise_references(size_t user, double t, Workspace& ws, const RangeSide* inter_sides,
+void DecoupledFilter::marginalise_references(size_t user, double t, Workspace& ws, const RangeSide* inter_sides,
                                      const Candidate* inter_candidates, size_t inter_count) {
   UserBlock& b = blocks_[user];
   auto by_user = [&ws](int l, int r) { return ws.slots[static_cast<size_t>(l)].user < ws.slots[static_cast<size_t>(r)].user; };
@@ -296,7 +409,7 @@ void Tracker::marginalise_references(size_t user, double t, Workspace& ws, const
   ws.batch.clear();
 }
 
-void Tracker::marginalise_reference(UserBlock& b, Workspace& ws, ReferenceSlot& slot) {
+void DecoupledFilter::marginalise_reference(UserBlock& b, Workspace& ws, ReferenceSlot& slot) {
   // For the reference user R: Lambda_T -= G G^T, g_T -= G Lm^-1 Le^T g_e, with
   // Le Le^T = P_R (positions), Lm Lm^T = I + Le^T Lambda_ee Le, G = Lambda_Te Le Lm^-T. This is
   // the Schur complement of the consider states e_R with their prior P_R: the information the
@@ -371,7 +484,7 @@ void Tracker::marginalise_reference(UserBlock& b, Workspace& ws, ReferenceSlot& 
   }
 }
 
-void Tracker::batch_update(UserBlock& b, Workspace& ws) {
+void DecoupledFilter::batch_update(UserBlock& b, Workspace& ws) {
   if (!b.touched) return;
   b.touched = false;
   if (!b.velocity_info) {
@@ -436,18 +549,18 @@ void Tracker::batch_update(UserBlock& b, Workspace& ws) {
   clear_information(b);
 }
 
-void Tracker::abandon_step(UserBlock& b) {
+void DecoupledFilter::abandon_step(UserBlock& b) {
   b.update_failed = true;
   clear_information(b);
 }
 
-void Tracker::clear_information(UserBlock& b) {
+void DecoupledFilter::clear_information(UserBlock& b) {
   b.velocity_info = false;
   b.info.setZero();
   b.g.setZero();
 }
 
-void Tracker::batch_update_positions(UserBlock& b, Workspace& ws) {
+void DecoupledFilter::batch_update_positions(UserBlock& b, Workspace& ws) {
   // Every range and fix of the step was at the step time: H, and so Lambda and g, touch the
   // positions only. Order the states [p; v]; with P- = [Ppp Ppv; Pvp Pvv], Lp Lp^T = Ppp,
   // C = Pvp Lp^-T, Lm Lm^T = I + Lp^T Lambda_pp Lp, Wp = Lp Lm^-T and Wv = C Lm^-T, the update
@@ -527,38 +640,8 @@ void Tracker::batch_update_positions(UserBlock& b, Workspace& ws) {
   clear_information(b);
 }
 
-void Tracker::choose_reference_users() {
-  // ms-comocap: each target keeps the ranges to its nearest max_reference_users users (by the
-  // distance between the users' estimated centres). Close people are where inter-user ranges
-  // matter (contact, occlusion); far ones are tied to the room by the anchors anyway. This bounds
-  // the per-user work of a step, so the cost of a room grows with its users, not their square.
-  const size_t users = blocks_.size();
-  const size_t k = config_.max_reference_users;
-  all_references_ = k == 0 || users <= k + 1;
-  if (all_references_) return;
-  user_centroids(&user_centre_);
-  for (size_t u = 0; u < users; ++u) {
-    user_distance_.clear();
-    for (size_t v = 0; v < users; ++v) {
-      if (v != u) user_distance_.emplace_back((user_centre_[u] - user_centre_[v]).squaredNorm(), static_cast<int>(v));
-    }
-    std::nth_element(user_distance_.begin(), user_distance_.begin() + static_cast<std::ptrdiff_t>(k - 1),
-                     user_distance_.end());
-    int* allowed = allowed_refs_.data() + u * k;
-    for (size_t j = 0; j < k; ++j) allowed[j] = user_distance_[j].second;
-    std::sort(allowed, allowed + k);
-  }
-}
-
-bool Tracker::reference_allowed(size_t user, size_t ref) const {
-  if (all_references_) return true;
-  const size_t k = config_.max_reference_users;
-  const int* allowed = allowed_refs_.data() + user * k;
-  return std::binary_search(allowed, allowed + k, static_cast<int>(ref));
-}
-
-void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begin, size_t f_end,
-                                     double t) {
+void DecoupledFilter::step(const StepSpan& span, double t, uint64_t) {
+  const size_t r_begin = span.r_begin, r_end = span.r_end, f_begin = span.f_begin, f_end = span.f_end;
   std::fill(done_.begin() + static_cast<std::ptrdiff_t>(r_begin),
             done_.begin() + static_cast<std::ptrdiff_t>(r_end), 0);
   std::fill(side_done_.begin() + 2 * static_cast<std::ptrdiff_t>(r_begin),
@@ -570,8 +653,8 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
   }
   for (size_t i = f_begin; i < f_end; ++i) accumulate_fix(fixes_[i]);
 
-  const bool select = config_.method == Method::MsComocap;
-  if (select) choose_reference_users();
+  const bool select = policy_.selects;
+  if (select) refs_.choose(s_);
   const size_t users = blocks_.size();
   // Each range side goes to its user's list (in queue order): the body end of an environment
   // range; one side of an intra-user range (it updates both its ends); both sides of an
@@ -585,27 +668,27 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
     }
     for (size_t i = r_begin; i < r_end; ++i) {
       const QueuedRange& q = ranges_[i];
-      const Node& na = node_[static_cast<size_t>(q.a)];
-      const Node& nb = node_[static_cast<size_t>(q.b)];
+      const FilterState::Node& na = node_[static_cast<size_t>(q.a)];
+      const FilterState::Node& nb = node_[static_cast<size_t>(q.b)];
       unsigned char& flag = done_[i];
-      if (!node_known(q.a) || !node_known(q.b)) {
+      if (!s_.node_known(q.a) || !s_.node_known(q.b)) {
         flag = kDeferred;
         continue;
       }
       const bool env_link = na.body < 0 || nb.body < 0;
-      if (config_.method == Method::EnvOnly && !env_link) {
+      if (!policy_.uses_range(env_link)) {
         flag = kDeselected;
         continue;
       }
       const bool same_user = !env_link && body_[static_cast<size_t>(na.body)].user == body_[static_cast<size_t>(nb.body)].user;
       const unsigned char kind = env_link ? 0 : (same_user ? 1 : 2);
       for (int side = 0; side < 2; ++side) {
-        const Node& self = side == 0 ? na : nb;
+        const FilterState::Node& self = side == 0 ? na : nb;
         if (self.body < 0 || (same_user && side == 1)) continue;
         const size_t user = static_cast<size_t>(body_[static_cast<size_t>(self.body)].user);
         if (select && kind == 2) {
-          const Node& far = side == 0 ? nb : na;
-          if (!reference_allowed(user, static_cast<size_t>(body_[static_cast<size_t>(far.body)].user))) {
+          const FilterState::Node& far = side == 0 ? nb : na;
+          if (!refs_.allowed(user, static_cast<size_t>(body_[static_cast<size_t>(far.body)].user))) {
             flag |= kDeselected;
             continue;
           }
@@ -625,13 +708,13 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
   if (pool_) {
     pool_->run(users,
                [](void* self, size_t u, size_t worker) {
-                 auto* tracker = static_cast<Tracker*>(self);
+                 auto* tracker = static_cast<DecoupledFilter*>(self);
                  tracker->accumulate_user(u, tracker->step_time_, tracker->workspaces_[worker]);
                },
                this);
     pool_->run(users,
                [](void* self, size_t u, size_t worker) {
-                 auto* tracker = static_cast<Tracker*>(self);
+                 auto* tracker = static_cast<DecoupledFilter*>(self);
                  tracker->batch_update(tracker->blocks_[u], tracker->workspaces_[worker]);
                },
                this);
@@ -657,9 +740,9 @@ void Tracker::process_step_decoupled(size_t r_begin, size_t r_end, size_t f_begi
   }
 }
 
-void Tracker::accumulate_user(size_t u, double t, Workspace& ws) {
+void DecoupledFilter::accumulate_user(size_t u, double t, Workspace& ws) {
   const size_t first = side_start_[u], last = side_start_[u + 1];
-  if (config_.method != Method::MsComocap) {
+  if (!policy_.selects) {
     for (size_t k = first; k < last; ++k) accumulate_side(ranges_[sides_[k].index], sides_[k].side, t, ws);
     marginalise_references(u, t, ws, sides_.data() + first, nullptr, last - first);
     return;
@@ -692,8 +775,7 @@ void Tracker::accumulate_user(size_t u, double t, Workspace& ws) {
     const auto group_end = std::partition(begin, end, [kind](const Candidate& c) { return c.kind == kind; });
     const size_t n = static_cast<size_t>(group_end - begin);
     if (n > 0) {
-      size_t keep = static_cast<size_t>(std::ceil(config_.selection_fraction * static_cast<double>(n)));
-      keep = std::min(std::max<size_t>(keep, 1), n);
+      const size_t keep = MethodPolicy::kept(config_.selection_fraction, n);
       if (keep < n) std::nth_element(begin, begin + static_cast<std::ptrdiff_t>(keep - 1), group_end, better);
       if (kind == 2) {
         inter_first = static_cast<size_t>(begin - candidates_.begin());
