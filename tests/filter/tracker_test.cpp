@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <map>
 
 #include "filter/motion_model.hpp"
@@ -793,6 +794,37 @@ TEST(TrackerBadInput, ConfigsOutOfDomain) {
   c = TrackerConfig();
   c.default_range_sigma = 0.0;
   EXPECT_EQ(Tracker::create(s.rig, c, &t).code(), COMOCAP_ERROR_CONFIG_INVALID);
+  // The initialisation and observability thresholds (the defaults are the former constants).
+  for (double TrackerConfig::*field : {&TrackerConfig::init_window, &TrackerConfig::multilateration_max_residual,
+                                       &TrackerConfig::observability_tau, &TrackerConfig::unobservable_sigma}) {
+    for (double bad : {0.0, -1.0, std::numeric_limits<double>::infinity()}) {
+      c = TrackerConfig();
+      c.*field = bad;
+      EXPECT_EQ(Tracker::create(s.rig, c, &t).code(), COMOCAP_ERROR_CONFIG_INVALID) << bad;
+    }
+  }
+  EXPECT_TRUE(Tracker::create(s.rig, TrackerConfig(), &t));
+}
+
+TEST(TrackerMethods, EveryMethodHasOnePolicyRowAndName) {
+  // The methods are described in one place (method_policy.cpp): each has a row, a name that
+  // round-trips, and joint alone ignores the structure setting.
+  for (Method m : {Method::Comocap, Method::MsComocap, Method::EnvOnly, Method::Joint}) {
+    const MethodPolicy& p = MethodPolicy::of(m);
+    EXPECT_EQ(p.method, m);
+    Method back = Method::Comocap;
+    ASSERT_TRUE(method_from_name(method_name(m), &back));
+    EXPECT_EQ(back, m);
+    EXPECT_EQ(p.decoupled(Structure::Decoupled), m != Method::Joint) << method_name(m);
+    EXPECT_FALSE(p.decoupled(Structure::Aggregate));
+  }
+  EXPECT_TRUE(MethodPolicy::of(Method::MsComocap).selects);
+  EXPECT_FALSE(MethodPolicy::of(Method::Comocap).selects);
+  EXPECT_TRUE(MethodPolicy::of(Method::EnvOnly).environment_only);
+  EXPECT_FALSE(MethodPolicy::of(Method::EnvOnly).uses_range(false));
+  EXPECT_TRUE(MethodPolicy::of(Method::EnvOnly).uses_range(true));
+  Method none = Method::Joint;
+  EXPECT_FALSE(method_from_name("kalman", &none));
 }
 
 TEST(TrackerBadInput, QueueFullIsReportedNotGrown) {

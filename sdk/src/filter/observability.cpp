@@ -23,6 +23,9 @@ constexpr double kDivergingGatedShare = 0.5;
 // A weak mode of a group counts as a rotation when its rotation part (unit-norm mode vectors) has
 // a singular value above this, else as a translation.
 constexpr double kRotationPartMin = 0.05;
+// Users stay linked (one group) for this many time constants tau after their last inter-user
+// range: by then the information of that link has decayed to e^-3 (5 %) of what it was.
+constexpr double kLinkMemoryTaus = 3.0;
 
 Mat3 skew(const Vec3& v) {
   Mat3 s;
@@ -160,7 +163,7 @@ void ObservabilityMonitor::mark_group(size_t user, double now, unsigned char* in
     for (size_t a = 0; a < users_; ++a) {
       if (!in_group[a]) continue;
       for (size_t b = 0; b < users_; ++b) {
-        if (!in_group[b] && now - std::max(link_time_[a * users_ + b], link_time_[b * users_ + a]) < 3.0 * tau_) {
+        if (!in_group[b] && now - std::max(link_time_[a * users_ + b], link_time_[b * users_ + a]) < kLinkMemoryTaus * tau_) {
           in_group[b] = 1;
           grew = true;
         }
