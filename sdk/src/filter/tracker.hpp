@@ -51,6 +51,10 @@ class Tracker {
  public:
   static Status create(const Rig& rig, const TrackerConfig& config, std::unique_ptr<Tracker>* out);
   ~Tracker();
+  // The parts keep pointers to each other and to the tracker's members: a tracker stays where
+  // create() put it.
+  Tracker(const Tracker&) = delete;
+  Tracker& operator=(const Tracker&) = delete;
 
   // Validation alone (no state change); push_* call it.
   Status check_range(const RangeMeasurement& m) const;
