@@ -71,14 +71,8 @@ void AggregateFilter::step(const StepSpan& span, double, uint64_t step) {
     }
     size_t keep = scores_.size();
     if (policy_.selects && !scores_.empty()) {
-      // Section 3.3: keep the candidates whose predicted uncertainty is largest against their
-      // noise (diagonal of H P H^T over R). nth_element partitions without allocating.
-      keep = MethodPolicy::kept(config_.selection_fraction, scores_.size());
-      std::nth_element(scores_.begin(), scores_.begin() + static_cast<std::ptrdiff_t>(keep - 1), scores_.end(),
-                       [](const auto& l, const auto& r) { return l.first > r.first || (l.first == r.first && l.second < r.second); });
-      // Apply the kept ones in arrival order so results do not depend on the partition's order.
-      std::sort(scores_.begin(), scores_.begin() + static_cast<std::ptrdiff_t>(keep),
-                [](const auto& l, const auto& r) { return l.second < r.second; });
+      // Section 3.3 (the method's policy): the kept ones first, in arrival order.
+      keep = MethodPolicy::select_top(&scores_, config_.selection_fraction);
       c_.diag->deselected += scores_.size() - keep;
     }
     for (size_t j = 0; j < keep; ++j) process_range(ranges[scores_[j].second], target);

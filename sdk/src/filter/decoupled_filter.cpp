@@ -748,12 +748,8 @@ void DecoupledFilter::accumulate_user(size_t u, double t, Workspace& ws) {
     return;
   }
   // ms-comocap: per kind of range (environment, intra-user, inter-user), the top fraction by
-  // H P H^T / R (paper 3.3, the diagonal of S ./ R). Ranking within a kind keeps the balance
-  // between the anchoring ranges and the body ones: ranked all together, the ranges between two
-  // uncertain ends always win and the anchors that fix the room frame are the ones dropped.
-  // The candidates of user u live in candidates_[first, last), grouped by kind, and the top of
-  // each group is found by a selection, not a sort: the order (score's selection_key, then queue
-  // position) is total, so the kept set is the one a sort would keep, on any build.
+  // H P H^T / R (paper 3.3, the diagonal of S ./ R), chosen by the method's policy
+  // (MethodPolicy::select_by_kind). The candidates of user u live in candidates_[first, last).
   for (size_t k = first; k < last; ++k) {
     const RangeSide& rs = sides_[k];
     Eigen::Matrix<double, 12, 1> h;
@@ -763,34 +759,24 @@ void DecoupledFilter::accumulate_user(size_t u, double t, Workspace& ws) {
         linearise_side(ranges_[rs.index], rs.side, t, &h, &bs, &bo, &y, &r, &hph) ? selection_key(hph / r) : -1.0;
     candidates_[k] = {rs.kind, score, rs.index, rs.side};
   }
-  auto begin = candidates_.begin() + static_cast<std::ptrdiff_t>(first);
-  const auto end = candidates_.begin() + static_cast<std::ptrdiff_t>(last);
-  auto better = [](const Candidate& l, const Candidate& r) {
-    if (l.score != r.score) return l.score > r.score;
-    if (l.index != r.index) return l.index < r.index;
-    return l.side < r.side;
-  };
+  size_t start[3], size[3], keep[3];
+  MethodPolicy::select_by_kind(candidates_.data() + first, candidates_.data() + last, config_.selection_fraction,
+                               start, size, keep);
   size_t inter_first = 0, inter_count = 0;  // the kept inter-user candidates, in order
   for (int kind = 0; kind < 3; ++kind) {
-    const auto group_end = std::partition(begin, end, [kind](const Candidate& c) { return c.kind == kind; });
-    const size_t n = static_cast<size_t>(group_end - begin);
-    if (n > 0) {
-      const size_t keep = MethodPolicy::kept(config_.selection_fraction, n);
-      if (keep < n) std::nth_element(begin, begin + static_cast<std::ptrdiff_t>(keep - 1), group_end, better);
-      if (kind == 2) {
-        inter_first = static_cast<size_t>(begin - candidates_.begin());
-        inter_count = keep;
-      }
-      for (size_t j = 0; j < n; ++j) {
-        const Candidate& c = begin[static_cast<std::ptrdiff_t>(j)];
-        if (j < keep) {
-          accumulate_side(ranges_[c.index], c.side, t, ws);
-        } else {
-          side_done_[2 * c.index + static_cast<size_t>(c.side)] |= kDeselected;
-        }
+    const Candidate* group = candidates_.data() + first + start[kind];
+    if (kind == 2 && size[kind] > 0) {
+      inter_first = first + start[kind];
+      inter_count = keep[kind];
+    }
+    for (size_t j = 0; j < size[kind]; ++j) {
+      const Candidate& c = group[j];
+      if (j < keep[kind]) {
+        accumulate_side(ranges_[c.index], c.side, t, ws);
+      } else {
+        side_done_[2 * c.index + static_cast<size_t>(c.side)] |= kDeselected;
       }
     }
-    begin = group_end;
   }
   marginalise_references(u, t, ws, nullptr, candidates_.data() + inter_first, inter_count);
 }

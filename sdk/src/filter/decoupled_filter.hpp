@@ -41,13 +41,8 @@ class DecoupledFilter final : public CovarianceStructure {
     unsigned char side;  // 0: the 'from' end is the user's, 1: the 'to' end
     unsigned char kind;  // 0 environment, 1 intra-user, 2 inter-user
   };
-  // A side ranked by ms-comocap.
-  struct Candidate {
-    int kind;
-    double score;
-    uint32_t index;
-    int side;
-  };
+  // A side ranked by ms-comocap (method_policy.hpp).
+  using Candidate = SelectionCandidate;
   // What one user's ranges to another user (a reference) say about that reference's position
   // error, kept to be marginalised out at the end of the step (a consider / Schmidt treatment).
   // A workspace of a worker thread, bound to one reference user while a user's step is

@@ -41,6 +41,39 @@ bool method_from_name(const std::string& name, Method* out) {
   return false;
 }
 
+size_t MethodPolicy::select_top(std::vector<std::pair<double, uint32_t>>* scores, double fraction) {
+  std::vector<std::pair<double, uint32_t>>& s = *scores;
+  const size_t keep = kept(fraction, s.size());
+  std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(keep - 1), s.end(),
+                   [](const auto& l, const auto& r) { return l.first > r.first || (l.first == r.first && l.second < r.second); });
+  std::sort(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(keep),
+            [](const auto& l, const auto& r) { return l.second < r.second; });
+  return keep;
+}
+
+void MethodPolicy::select_by_kind(SelectionCandidate* begin, SelectionCandidate* end, double fraction,
+                                  size_t start[3], size_t size[3], size_t keep[3]) {
+  auto better = [](const SelectionCandidate& l, const SelectionCandidate& r) {
+    if (l.score != r.score) return l.score > r.score;
+    if (l.index != r.index) return l.index < r.index;
+    return l.side < r.side;
+  };
+  SelectionCandidate* const first = begin;
+  for (int kind = 0; kind < 3; ++kind) {
+    SelectionCandidate* const group_end =
+        std::partition(begin, end, [kind](const SelectionCandidate& c) { return c.kind == kind; });
+    const size_t n = static_cast<size_t>(group_end - begin);
+    start[kind] = static_cast<size_t>(begin - first);
+    size[kind] = n;
+    keep[kind] = 0;
+    if (n > 0) {
+      keep[kind] = kept(fraction, n);
+      if (keep[kind] < n) std::nth_element(begin, begin + static_cast<std::ptrdiff_t>(keep[kind] - 1), group_end, better);
+    }
+    begin = group_end;
+  }
+}
+
 void ReferenceUsers::reset(size_t users, size_t k, bool selects) {
   users_ = users;
   k_ = k;

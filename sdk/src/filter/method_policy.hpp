@@ -43,6 +43,14 @@ inline double selection_key(double score) {
   return std::ldexp(std::round(std::ldexp(m, kSelectionKeyBits)), e - kSelectionKeyBits);
 }
 
+// A range side ranked by ms-comocap in the decoupled structure.
+struct SelectionCandidate {
+  int kind;  // 0 environment, 1 intra-user, 2 inter-user
+  double score;
+  uint32_t index;  // into the queue's ranges
+  int side;
+};
+
 // A method's traits (kMethods in method_policy.cpp holds one row per method).
 struct MethodPolicy {
   Method method = Method::Comocap;
@@ -74,6 +82,21 @@ struct MethodPolicy {
     size_t keep = static_cast<size_t>(std::ceil(fraction * static_cast<double>(n)));
     return std::min(std::max<size_t>(keep, 1), n);
   }
+  // Section 3.3, aggregate structure: of one target's candidates (score, queue index), the
+  // kept(fraction, n) whose predicted uncertainty is largest against their noise (the diagonal of
+  // H P H^T over R; ties: the earlier first) are moved to the front in queue order, so that the
+  // results do not depend on the partition's order. Returns how many are kept. No allocation.
+  static size_t select_top(std::vector<std::pair<double, uint32_t>>* scores, double fraction);
+  // Section 3.3, decoupled structure: one user's candidates [begin, end) are grouped by kind
+  // (environment, intra-user, inter-user: start[k] from begin, size[k] of them), and each
+  // kind's top keep[k] = kept(fraction, size[k]) come first in its group. Ranking within a kind
+  // keeps the balance between the anchoring ranges and the body ones: ranked all together, the
+  // ranges between two uncertain ends always win and the anchors that fix the room frame are the
+  // ones dropped. The top is found by a selection, not a sort: the order (score's
+  // selection_key, then queue position, then side) is total, so the kept set is the one a sort
+  // would keep, on any build. No allocation.
+  static void select_by_kind(SelectionCandidate* begin, SelectionCandidate* end, double fraction,
+                             size_t start[3], size_t size[3], size_t keep[3]);
 };
 
 // ms-comocap, decoupled: each target keeps the ranges to its nearest max_reference_users users (by
