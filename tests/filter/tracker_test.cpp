@@ -6,6 +6,7 @@
 
 #include <limits>
 #include <map>
+#include <vector>
 
 #include "filter/motion_model.hpp"
 #include "filter/synthetic.hpp"
@@ -825,6 +826,38 @@ TEST(TrackerMethods, EveryMethodHasOnePolicyRowAndName) {
   EXPECT_TRUE(MethodPolicy::of(Method::EnvOnly).uses_range(true));
   Method none = Method::Joint;
   EXPECT_FALSE(method_from_name("kalman", &none));
+}
+
+TEST(TrackerMethods, SelectionKeepsTheTopPerKindAndTheTopInQueueOrder) {
+  // Aggregate: the kept ones (largest scores, ties by queue index) first, in queue order.
+  std::vector<std::pair<double, uint32_t>> scores = {{0.5, 4}, {2.0, 7}, {1.0, 1}, {2.0, 3}, {-1.0, 2}, {0.1, 9}};
+  const size_t keep = MethodPolicy::select_top(&scores, 0.5);
+  ASSERT_EQ(keep, 3u);
+  EXPECT_EQ(scores[0].second, 1u);
+  EXPECT_EQ(scores[1].second, 3u);
+  EXPECT_EQ(scores[2].second, 7u);
+  // Decoupled: grouped by kind, each kind's top ceil(fraction n) first (ties by index, then side).
+  std::vector<SelectionCandidate> c = {{2, 1.0, 5, 0}, {0, 3.0, 1, 0}, {1, 1.0, 2, 1}, {0, 1.0, 3, 0},
+                                       {2, 4.0, 6, 1}, {0, 3.0, 1, 1}, {2, 0.5, 8, 0}};
+  size_t start[3], size[3], kept[3];
+  MethodPolicy::select_by_kind(c.data(), c.data() + c.size(), 0.5, start, size, kept);
+  EXPECT_EQ(size[0], 3u);
+  EXPECT_EQ(size[1], 1u);
+  EXPECT_EQ(size[2], 3u);
+  EXPECT_EQ(start[0], 0u);
+  EXPECT_EQ(start[1], 3u);
+  EXPECT_EQ(start[2], 4u);
+  EXPECT_EQ(kept[0], 2u);
+  EXPECT_EQ(kept[1], 1u);
+  EXPECT_EQ(kept[2], 2u);
+  for (size_t k = 0; k < 3; ++k) {
+    for (size_t j = 0; j < size[k]; ++j) EXPECT_EQ(c[start[k] + j].kind, static_cast<int>(k));
+  }
+  // Kind 0: both score-3 sides of range 1 are kept, range 3 is not.
+  for (size_t j = 0; j < kept[0]; ++j) EXPECT_EQ(c[start[0] + j].index, 1u);
+  // Kind 2: ranges 6 and 5 kept, 8 dropped.
+  for (size_t j = 0; j < kept[2]; ++j) EXPECT_NE(c[start[2] + j].index, 8u);
+  EXPECT_EQ(c[start[2] + 2].index, 8u);
 }
 
 TEST(TrackerBadInput, QueueFullIsReportedNotGrown) {
