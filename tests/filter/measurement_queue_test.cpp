@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "filter/synthetic.hpp"
+#include "lab/filter_scene.hpp"
 
 namespace comocap::filter {
 namespace {
