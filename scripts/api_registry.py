@@ -835,8 +835,8 @@ def gen_reference(reg):
             sum(1 for e in reg["enums"] if e["header"] == h), sum(1 for x in reg["handles"] if x["header"] == h),
             "yes" if any(g["header"] == h for g in t["groups"]) else "no"))
     out.append("")
-    out.append("The plugin table (%s) has %d members in %d groups." % (
-        t["version"], len(t["members"]), len(t["groups"])))
+    out.append("The plugin table (%s.%d) has %d members in %d groups." % (
+        t["version"].split(".")[0], minors(t)[-1], len(t["members"]), len(t["groups"])))
     for h in [os.path.basename(x) for x in HEADERS]:
         fns = by_header.get(h, [])
         if not fns:

@@ -4,6 +4,7 @@
 // The bytes each minor covers: the end of its last member.
 constexpr uint32_t kSizeOfMinor[] = {
     static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_2_0),
+    static_cast<uint32_t>(COMOCAP_PLUGIN_API_SIZE_2_1),
 };
 
 // The layout is frozen within a major: each member's slot, as the registry gives it.
@@ -98,7 +99,9 @@ static_assert(offsetof(comocap_plugin_api, scheduler_create) == 8 + 85 * sizeof(
 static_assert(offsetof(comocap_plugin_api, scheduler_destroy) == 8 + 86 * sizeof(void*), "slot 86");
 static_assert(offsetof(comocap_plugin_api, scheduler_last_error) == 8 + 87 * sizeof(void*), "slot 87");
 static_assert(offsetof(comocap_plugin_api, scheduler_choose) == 8 + 88 * sizeof(void*), "slot 88");
-static_assert(sizeof(comocap_plugin_api) == 8 + 89 * sizeof(void*), "89 members");
+static_assert(offsetof(comocap_plugin_api, tracker_locate) == 8 + 89 * sizeof(void*), "slot 89");
+static_assert(offsetof(comocap_plugin_api, tracker_locate_relative) == 8 + 90 * sizeof(void*), "slot 90");
+static_assert(sizeof(comocap_plugin_api) == 8 + 91 * sizeof(void*), "91 members");
 
 constexpr comocap_plugin_api make_table(uint32_t minor) {
   comocap_plugin_api t{};
@@ -193,7 +196,10 @@ constexpr comocap_plugin_api make_table(uint32_t minor) {
   t.scheduler_destroy = comocap_scheduler_destroy;
   t.scheduler_last_error = comocap_scheduler_last_error;
   t.scheduler_choose = comocap_scheduler_choose;
+  if (minor < 1) return t;  // an older table stays NULL past its size
+  t.tracker_locate = comocap_tracker_locate;
+  t.tracker_locate_relative = comocap_tracker_locate_relative;
   return t;
 }
 
-const comocap_plugin_api kTables[] = {make_table(0)};
+const comocap_plugin_api kTables[] = {make_table(0), make_table(1)};

@@ -12,6 +12,7 @@ namespace Comocap
         Success = 0,
         NotReady = 1,
         EndOfStream = 2,
+        Extrapolated = 3,
         ErrorInvalidArgument = -1,
         ErrorHandleInvalid = -2,
         ErrorStructureType = -3,
@@ -563,10 +564,12 @@ namespace Comocap
         public IntPtr SchedulerDestroy;
         public IntPtr SchedulerLastError;
         public IntPtr SchedulerChoose;
+        public IntPtr TrackerLocate;
+        public IntPtr TrackerLocateRelative;
     }
 
     internal static class TableVersion
     {
-        public const uint Major = 2, Minor = 0;
+        public const uint Major = 2, Minor = 1;
     }
 }

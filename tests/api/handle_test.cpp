@@ -301,6 +301,14 @@ std::vector<Call> calls() {
     comocap_relative_position r = COMOCAP_RELATIVE_POSITION_INIT;
     return got(comocap_tracker_get_relative(as<comocap_tracker>(h), 100, 101, &r));
   });
+  R("comocap_tracker_locate", 0, kTracker, [](E, uintptr_t h) {
+    comocap_transceiver_state s = COMOCAP_TRANSCEIVER_STATE_INIT;
+    return got(comocap_tracker_locate(as<comocap_tracker>(h), 100, 1.0, &s));
+  });
+  R("comocap_tracker_locate_relative", 0, kTracker, [](E, uintptr_t h) {
+    comocap_relative_position r = COMOCAP_RELATIVE_POSITION_INIT;
+    return got(comocap_tracker_locate_relative(as<comocap_tracker>(h), 100, 101, 1.0, &r));
+  });
   R("comocap_tracker_get_diagnostics", 0, kTracker, [](E, uintptr_t h) {
     comocap_step_diagnostics d = COMOCAP_STEP_DIAGNOSTICS_INIT;
     return got(comocap_tracker_get_diagnostics(as<comocap_tracker>(h), &d));

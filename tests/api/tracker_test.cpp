@@ -92,7 +92,8 @@ TEST(CApi, VersionsMatch) {
 
 TEST(CApi, EveryResultHasAName) {
   const comocap_result codes[] = {
-      COMOCAP_SUCCESS, COMOCAP_NOT_READY, COMOCAP_END_OF_STREAM, COMOCAP_ERROR_INVALID_ARGUMENT,
+      COMOCAP_SUCCESS, COMOCAP_NOT_READY, COMOCAP_END_OF_STREAM, COMOCAP_EXTRAPOLATED,
+      COMOCAP_ERROR_INVALID_ARGUMENT,
       COMOCAP_ERROR_HANDLE_INVALID, COMOCAP_ERROR_STRUCTURE_TYPE, COMOCAP_ERROR_SIZE_INSUFFICIENT,
       COMOCAP_ERROR_OUT_OF_MEMORY, COMOCAP_ERROR_RUNTIME_FAILURE, COMOCAP_ERROR_VERSION_UNSUPPORTED,
       COMOCAP_ERROR_CALL_ORDER, COMOCAP_ERROR_NOT_FINITE, COMOCAP_ERROR_RANGE_INVALID,
@@ -224,6 +225,54 @@ TEST(CApi, TracksAndReportsRelativePositions) {
   comocap_step_diagnostics d = COMOCAP_STEP_DIAGNOSTICS_INIT;
   ASSERT_EQ(comocap_tracker_get_diagnostics(t, &d), COMOCAP_SUCCESS);
   EXPECT_GT(d.total_used, 0u);
+  comocap_tracker_destroy(t);
+}
+
+// comocap_tracker_locate: at the tracker's time the state itself; ahead, the position moved by
+// the velocity and the covariance grown; past COMOCAP_LOCATE_HORIZON a success that says it is
+// extrapolated; before the tracker's time, too far ahead, not finite or before any advance: its
+// error, and the tracker unchanged.
+TEST(CApi, LocatesAtADisplayTime) {
+  RigBuilder b(2, 3, 4);
+  comocap_tracker t = nullptr;
+  ASSERT_EQ(comocap_tracker_create(b.rig, nullptr, &t), COMOCAP_SUCCESS);
+  comocap_transceiver_state st = COMOCAP_TRANSCEIVER_STATE_INIT;
+  EXPECT_EQ(comocap_tracker_locate(t, 100, 0.0, &st), COMOCAP_ERROR_CALL_ORDER);
+  for (int f = 1; f <= 60; ++f) {
+    const auto ms = ranges_at(f * 0.01, 2, 3, 4);
+    ASSERT_EQ(comocap_tracker_push_ranges(t, ms.data(), static_cast<uint32_t>(ms.size())), COMOCAP_SUCCESS);
+    ASSERT_EQ(comocap_tracker_advance(t, f * 0.01), COMOCAP_SUCCESS);
+  }
+  const double now = comocap_tracker_time(t);
+  comocap_transceiver_state here = COMOCAP_TRANSCEIVER_STATE_INIT;
+  ASSERT_EQ(comocap_tracker_get_state(t, 100, &here), COMOCAP_SUCCESS);
+  ASSERT_EQ(comocap_tracker_locate(t, 100, now, &st), COMOCAP_SUCCESS);
+  EXPECT_EQ(std::memcmp(st.position, here.position, sizeof st.position), 0);
+  EXPECT_EQ(std::memcmp(st.position_covariance, here.position_covariance, sizeof st.position_covariance), 0);
+  const double dt = 0.02;  // a display time 20 ms ahead
+  ASSERT_EQ(comocap_tracker_locate(t, 100, now + dt, &st), COMOCAP_SUCCESS);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(st.position[a], here.position[a] + dt * here.velocity[a], 1e-15);
+  // The position variance grows by at least the process noise q dt^3 / 3 (default q = 10).
+  for (int a = 0; a < 3; ++a) EXPECT_GE(st.position_covariance[4 * a], here.position_covariance[4 * a] + 10.0 * dt * dt * dt / 3.0 - 1e-18);
+  EXPECT_EQ(st.position_covariance[1], st.position_covariance[3]);
+  EXPECT_EQ(comocap_tracker_locate(t, 100, now + COMOCAP_LOCATE_HORIZON + 0.01, &st), COMOCAP_EXTRAPOLATED);
+  comocap_relative_position r = COMOCAP_RELATIVE_POSITION_INIT, r_now = COMOCAP_RELATIVE_POSITION_INIT;
+  ASSERT_EQ(comocap_tracker_get_relative(t, 100, 201, &r_now), COMOCAP_SUCCESS);
+  ASSERT_EQ(comocap_tracker_locate_relative(t, 100, 201, now, &r), COMOCAP_SUCCESS);
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(r.offset[a], r_now.offset[a]);
+  EXPECT_EQ(comocap_tracker_locate_relative(t, 100, 201, now + 0.5, &r), COMOCAP_EXTRAPOLATED);
+  EXPECT_GT(r.covariance[0], r_now.covariance[0]);
+  // Refusals: nothing written, the tracker's time unchanged, a message.
+  EXPECT_EQ(comocap_tracker_locate(t, 100, now - 0.001, &st), COMOCAP_ERROR_TIME_BACKWARDS);
+  EXPECT_NE(std::string(comocap_tracker_last_error(t)).find("before the tracker's time"), std::string::npos);
+  EXPECT_EQ(comocap_tracker_locate(t, 100, now + COMOCAP_LOCATE_MAX_AHEAD + 1.0, &st), COMOCAP_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(comocap_tracker_locate(t, 100, std::nan(""), &st), COMOCAP_ERROR_NOT_FINITE);
+  EXPECT_EQ(comocap_tracker_locate(t, 4242, now, &st), COMOCAP_ERROR_UNKNOWN_ID);
+  EXPECT_EQ(comocap_tracker_locate_relative(t, 100, 4242, now, &r), COMOCAP_ERROR_UNKNOWN_ID);
+  comocap_transceiver_state wrong = COMOCAP_TRANSCEIVER_STATE_INIT;
+  wrong.type = COMOCAP_TYPE_USER_STATUS;
+  EXPECT_EQ(comocap_tracker_locate(t, 100, now, &wrong), COMOCAP_ERROR_STRUCTURE_TYPE);
+  EXPECT_EQ(comocap_tracker_time(t), now);
   comocap_tracker_destroy(t);
 }
 

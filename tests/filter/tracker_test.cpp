@@ -258,6 +258,82 @@ INSTANTIATE_TEST_SUITE_P(
                       std::make_tuple(Method::MsComocap, Structure::Decoupled),
                       std::make_tuple(Method::EnvOnly, Structure::Decoupled)));
 
+// ---- prediction to a display time (locate) ---------------------------------------------------------
+
+// locate() carries the estimate forward by the PV model: at the tracker's time it is estimate()
+// and relative() exactly; 50 ms ahead (five steps of this scene, a few display frames) the
+// truth, moved on by the same model, is inside the predicted covariance: the average NEES of one
+// body's position and of one inter-user vector over independent runs lies in its 99 % bounds
+// (joint, the exact EKF), and is not above them for the decoupled comocap. 100 runs, seeds
+// 3000-3099 (apart from the Consistency test's), and 99 % rather than 95 % bounds because four
+// averages are checked at once (a 24-run draft of this test saw joint's relative ANEES at 1.81,
+// below its 95 % bound, p = 0.003; 200 runs gave 3.00, and 2.86 for comocap: in bounds).
+class Locate : public ::testing::TestWithParam<std::tuple<Method, Structure>> {};
+
+TEST_P(Locate, PredictionCoversItsErrorAndEqualsTheEstimateNow) {
+  const auto [method, structure] = GetParam();
+  const double q = 1.0, dt = 0.01, sigma = 0.002, p0 = 0.01, v0 = 0.05;
+  const int runs = 100, steps = 150, ahead = 5;
+  Scene s = make_scene(2, 4);
+  double nees_body = 0.0, nees_rel = 0.0;
+  for (int run = 0; run < runs; ++run) {
+    std::mt19937_64 rng(3000 + run);
+    std::normal_distribution<double> nd;
+    Truth truth = initial_truth(s);
+    Truth start = truth;
+    for (size_t i = 0; i < start.p.size(); ++i) {
+      start.p[i] += p0 * Vec3(nd(rng), nd(rng), nd(rng));
+      start.v[i] += v0 * Vec3(nd(rng), nd(rng), nd(rng));
+    }
+    std::unique_ptr<Tracker> t;
+    ASSERT_TRUE(Tracker::create(s.rig, config_for(method, q, structure), &t));
+    start_from(*t, nullptr, s, start, p0, v0);
+    for (int f = 1; f <= steps; ++f) {
+      step_truth(&truth, q, dt, rng);
+      for (const auto& m : all_ranges(s, truth, f * dt, sigma, rng)) t->push_range(m);
+      ASSERT_TRUE(t->advance(f * dt));
+    }
+    const uint32_t a = s.body_ids[0], b = s.body_ids[5];  // user 0's first, user 1's second
+    // Now: exactly the estimate and the relative vector.
+    TransceiverEstimate now, loc;
+    ASSERT_TRUE(t->estimate(a, &now));
+    ASSERT_TRUE(t->locate(a, t->time(), &loc));
+    EXPECT_EQ(loc.position, now.position);
+    EXPECT_EQ(loc.covariance, now.covariance);
+    Vec3 off_now, off_loc;
+    Mat3 cov_now, cov_loc;
+    ASSERT_TRUE(t->relative(a, b, &off_now, &cov_now));
+    ASSERT_TRUE(t->locate_relative(a, b, t->time(), &off_loc, &cov_loc));
+    EXPECT_EQ(off_loc, off_now);
+    EXPECT_LT((cov_loc - cov_now).norm(), 1e-18);
+    // Ahead: the truth moves on by the model; the tracker does not (it is only asked).
+    const double at = t->time() + ahead * dt;
+    ASSERT_TRUE(t->locate(a, at, &loc));
+    ASSERT_TRUE(t->locate_relative(a, b, at, &off_loc, &cov_loc));
+    for (int f = 0; f < ahead; ++f) step_truth(&truth, q, dt, rng);
+    const Vec3 e = loc.position - truth.p[0];
+    nees_body += e.dot(loc.covariance.ldlt().solve(e));
+    const Vec3 er = off_loc - (truth.p[5] - truth.p[0]);
+    nees_rel += er.dot(cov_loc.ldlt().solve(er));
+    EXPECT_DOUBLE_EQ(t->time(), steps * dt);  // locate changed nothing
+  }
+  const double k = 3.0 * runs;
+  const double lo = chi2_quantile(k, -2.575829) / runs, hi = chi2_quantile(k, 2.575829) / runs;
+  const double body = nees_body / runs, rel = nees_rel / runs;
+  EXPECT_LT(body, hi) << method_name(method) << ": position predicted 50 ms ahead";
+  EXPECT_LT(rel, hi) << method_name(method) << ": inter-user vector predicted 50 ms ahead";
+  if (method == Method::Joint) {  // the exact EKF: not conservative either
+    EXPECT_GT(body, lo);
+    EXPECT_GT(rel, lo);
+  }
+  RecordProperty("anees_body", std::to_string(body));
+  RecordProperty("anees_relative", std::to_string(rel));
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, Locate,
+                         ::testing::Values(std::make_tuple(Method::Joint, Structure::Aggregate),
+                                           std::make_tuple(Method::Comocap, Structure::Decoupled)));
+
 // ---- the decoupled structure ---------------------------------------------------------------------
 
 TEST(Decoupled, OneUserEqualsTheDenseBatchEkf) {

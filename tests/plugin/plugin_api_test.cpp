@@ -112,7 +112,7 @@ comocap_plugin_get_api_fn Plugin::get_api_ = nullptr;
 TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
   EXPECT_EQ(api_->version, COMOCAP_PLUGIN_API_VERSION);
   EXPECT_EQ(api_->struct_size, sizeof(comocap_plugin_api));
-  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_2_0);
+  EXPECT_EQ(api_->struct_size, COMOCAP_PLUGIN_API_SIZE_2_1);
   // Every member after the two header words is a function pointer and none is missing (the
   // layout itself is checked slot by slot at compile time: plugin/src/plugin_table.inc).
   const size_t functions = (api_->struct_size - offsetof(comocap_plugin_api, get_version)) / sizeof(void*);
@@ -132,15 +132,26 @@ TEST_F(Plugin, AnswersTheCurrentVersionWithTheWholeTable) {
 
 TEST_F(Plugin, AnswersTheHighestCompatibleMinorAndIgnoresThePatch) {
   const comocap_plugin_api* newer = nullptr;
-  // A host from the future (minor 9) gets what this plugin has: minor 0, and can see it.
+  // A host from the future (minor 9) gets what this plugin has: minor 1, and can see it.
   ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 9, 3), &newer), COMOCAP_SUCCESS);
-  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(2, 0, 0));
-  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_2_0);
-  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, scheduler_choose));
+  EXPECT_EQ(newer->version, COMOCAP_MAKE_VERSION(2, 1, 0));
+  EXPECT_EQ(newer->struct_size, COMOCAP_PLUGIN_API_SIZE_2_1);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(newer, tracker_locate_relative));
   const comocap_plugin_api* patched = nullptr;
-  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 0, 77), &patched), COMOCAP_SUCCESS);
-  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(2, 0, 0));
+  ASSERT_EQ(get_api_(COMOCAP_MAKE_VERSION(2, 1, 77), &patched), COMOCAP_SUCCESS);
+  EXPECT_EQ(patched->version, COMOCAP_MAKE_VERSION(2, 1, 0));
   EXPECT_EQ(patched, newer);  // one static table per minor
+  // A 2.0 host gets the 2.0 prefix: everything but the locate calls, which stay NULL there.
+  const comocap_plugin_api* old = nullptr;
+  ASSERT_EQ(get_api_(COMOCAP_PLUGIN_API_VERSION_2_0, &old), COMOCAP_SUCCESS);
+  EXPECT_EQ(old->version, COMOCAP_MAKE_VERSION(2, 0, 0));
+  EXPECT_EQ(old->struct_size, COMOCAP_PLUGIN_API_SIZE_2_0);
+  EXPECT_TRUE(COMOCAP_PLUGIN_API_HAS(old, scheduler_choose));
+  EXPECT_FALSE(COMOCAP_PLUGIN_API_HAS(old, tracker_locate));
+  EXPECT_EQ(old->tracker_locate, nullptr);
+  EXPECT_EQ(std::memcmp(reinterpret_cast<const char*>(old) + 8, reinterpret_cast<const char*>(newer) + 8,
+                        COMOCAP_PLUGIN_API_SIZE_2_0 - 8),
+            0);
 }
 
 TEST_F(Plugin, RefusesAHostOfAnotherMajor) {

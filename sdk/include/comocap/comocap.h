@@ -93,6 +93,9 @@ typedef enum comocap_result {
   COMOCAP_NOT_READY = 1,
   /** A read reached the end of its source (recording, stream). */
   COMOCAP_END_OF_STREAM = 2,
+  /** A prediction (comocap_tracker_locate) further than COMOCAP_LOCATE_HORIZON past the tracker's
+   *  time: valid, but extrapolated beyond what the motion model was made for. */
+  COMOCAP_EXTRAPOLATED = 3,
 
   /* generic */
   COMOCAP_ERROR_INVALID_ARGUMENT = -1,   /**< a NULL pointer or an argument out of its domain */
@@ -493,6 +496,31 @@ typedef struct comocap_step_diagnostics {
 /** Diagnostics of the last advance. */
 COMOCAP_API comocap_result comocap_tracker_get_diagnostics(comocap_tracker tracker,
                                                            comocap_step_diagnostics* out_diag);
+
+/** How far past the tracker's time (its latest advance) comocap_tracker_locate predicts before it
+ *  answers COMOCAP_EXTRAPOLATED instead of COMOCAP_SUCCESS (s): 0.1, several display frames. */
+#define COMOCAP_LOCATE_HORIZON 0.1
+/** The furthest past the tracker's time comocap_tracker_locate predicts at all (s): 10. */
+#define COMOCAP_LOCATE_MAX_AHEAD 10.0
+
+/** One transceiver's estimate predicted to `time` (an engine's predicted display time, at or after
+ *  the tracker's time) by the position-velocity model, without changing the tracker: position +
+ *  velocity x dt, and the covariance grown by the model's process noise (eqs 4-5), so that it
+ *  still covers the error of the prediction. out_state->type must be
+ *  COMOCAP_TYPE_TRANSCEIVER_STATE. Returns COMOCAP_SUCCESS, COMOCAP_EXTRAPOLATED (more than
+ *  COMOCAP_LOCATE_HORIZON ahead; the values are still the prediction) or COMOCAP_NOT_READY (no
+ *  estimate yet, initialised = 0). At the tracker's time it equals comocap_tracker_get_state.
+ *  Errors: UNKNOWN_ID, NOT_FINITE (time), TIME_BACKWARDS (before the tracker's time),
+ *  INVALID_ARGUMENT (more than COMOCAP_LOCATE_MAX_AHEAD ahead), CALL_ORDER (before the first
+ *  advance), STRUCTURE_TYPE. Allocates nothing. */
+COMOCAP_API comocap_result comocap_tracker_locate(comocap_tracker tracker, uint32_t transceiver_id,
+                                                  double time, comocap_transceiver_state* out_state);
+/** The vector from transceiver a to b predicted to `time`, with its covariance (the cross terms the
+ *  method keeps, carried by the motion model). Results and errors as comocap_tracker_locate; at
+ *  the tracker's time it equals comocap_tracker_get_relative. */
+COMOCAP_API comocap_result comocap_tracker_locate_relative(comocap_tracker tracker, uint32_t a_id,
+                                                           uint32_t b_id, double time,
+                                                           comocap_relative_position* out_relative);
 
 /** Per-user observability and health flags. */
 #define COMOCAP_STATUS_OK 0u

@@ -361,6 +361,71 @@ COMOCAP_API comocap_result comocap_tracker_get_relative(comocap_tracker tracker_
   });
 }
 
+namespace {
+// The checks of a locate call's time: SUCCESS or EXTRAPOLATED when it may be located, else the
+// error (the message on the tracker).
+comocap_result locate_time(TrackerObject* tracker, double time) {
+  const double now = tracker->tracker->time();
+  if (!std::isfinite(time)) return tracker->fail(COMOCAP_ERROR_NOT_FINITE, "locate: time is not finite");
+  if (!std::isfinite(now)) return tracker->fail(COMOCAP_ERROR_CALL_ORDER, "locate: the tracker has not advanced yet");
+  if (time < now) {
+    return tracker->fail(COMOCAP_ERROR_TIME_BACKWARDS, "locate: time " + std::to_string(time) +
+                                                           " is before the tracker's time " + std::to_string(now));
+  }
+  if (time - now > COMOCAP_LOCATE_MAX_AHEAD) {
+    return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "locate: time is " + std::to_string(time - now) +
+                                                             " s ahead, more than COMOCAP_LOCATE_MAX_AHEAD");
+  }
+  return time - now > COMOCAP_LOCATE_HORIZON ? COMOCAP_EXTRAPOLATED : COMOCAP_SUCCESS;
+}
+}  // namespace
+
+COMOCAP_API comocap_result comocap_tracker_locate(comocap_tracker tracker_h, uint32_t id, double time,
+                                                  comocap_transceiver_state* out_state) {
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  return guard(tracker, [&] {
+    if (out_state == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_state is NULL");
+    if (out_state->type != COMOCAP_TYPE_TRANSCEIVER_STATE) return bad_type(tracker, "comocap_transceiver_state");
+    const comocap_result when = locate_time(tracker, time);
+    if (COMOCAP_FAILED(when)) return when;
+    filter::TransceiverEstimate e;
+    if (!tracker->tracker->locate(id, time, &e)) {
+      return tracker->fail(COMOCAP_ERROR_UNKNOWN_ID, "no transceiver " + std::to_string(id));
+    }
+    fill_state(e, out_state);
+    tracker->ok();
+    return e.initialised ? when : COMOCAP_NOT_READY;
+  });
+}
+
+COMOCAP_API comocap_result comocap_tracker_locate_relative(comocap_tracker tracker_h, uint32_t a_id,
+                                                           uint32_t b_id, double time,
+                                                           comocap_relative_position* out) {
+  TrackerObject* tracker = resolve<TrackerObject>(tracker_h);
+  if (tracker == nullptr) return COMOCAP_ERROR_HANDLE_INVALID;
+  return guard(tracker, [&] {
+    if (out == nullptr) return tracker->fail(COMOCAP_ERROR_INVALID_ARGUMENT, "out_relative is NULL");
+    if (out->type != COMOCAP_TYPE_RELATIVE_POSITION) return bad_type(tracker, "comocap_relative_position");
+    const comocap_result when = locate_time(tracker, time);
+    if (COMOCAP_FAILED(when)) return when;
+    const filter::Tracker& t = *tracker->tracker;
+    filter::TransceiverEstimate e;
+    if (!t.estimate(a_id, &e)) return tracker->fail(COMOCAP_ERROR_UNKNOWN_ID, "no transceiver " + std::to_string(a_id));
+    if (!t.estimate(b_id, &e)) return tracker->fail(COMOCAP_ERROR_UNKNOWN_ID, "no transceiver " + std::to_string(b_id));
+    comocap::Vec3 offset;
+    comocap::Mat3 cov;
+    if (!t.locate_relative(a_id, b_id, time, &offset, &cov)) {
+      tracker->ok();
+      return COMOCAP_NOT_READY;
+    }
+    comocap::api::to_array(offset, out->offset);
+    comocap::api::to_array(cov, out->covariance);
+    tracker->ok();
+    return when;
+  });
+}
+
 COMOCAP_API comocap_result comocap_tracker_get_diagnostics(comocap_tracker tracker_h,
                                                            comocap_step_diagnostics* out) {
   TrackerObject* tracker = resolve<TrackerObject>(tracker_h);

@@ -26,6 +26,9 @@ class AggregateFilter final : public CovarianceStructure {
   void step(const StepSpan& s, double t, uint64_t step) override;
   Mat3 position_covariance(int body) const override { return P_.block<3, 3>(6 * body, 6 * body); }
   Mat3 position_cross_covariance(int a, int b) const override { return P_.block<3, 3>(6 * a, 6 * b); }
+  Eigen::Matrix<double, 6, 6> state_cross_covariance(int a, int b) const override {
+    return P_.block<6, 6>(6 * a, 6 * b);
+  }
   Eigen::MatrixXd covariance() const override { return P_; }
   size_t block_count() const override { return 1; }
   const Eigen::MatrixXd& block(size_t, Eigen::Index* offset) const override {

@@ -47,6 +47,9 @@ class CovarianceStructure {
   virtual void step(const StepSpan& s, double t, uint64_t step) = 0;
   virtual Mat3 position_covariance(int body) const = 0;
   virtual Mat3 position_cross_covariance(int a, int b) const = 0;
+  // The covariance of body a's [p; v] with body b's (6 x 6; a == b: its own), as the structure
+  // keeps it (zero between users the structure keeps apart).
+  virtual Eigen::Matrix<double, 6, 6> state_cross_covariance(int a, int b) const = 0;
   // The aggregate covariance (assembled, in the decoupled structure: allocates).
   virtual Eigen::MatrixXd covariance() const = 0;
   // The covariance as it is kept: block i of block_count(), at `offset` into the state.

@@ -142,6 +142,12 @@ Mat3 DecoupledFilter::position_cross_covariance(int a, int b) const {
   return blocks_[static_cast<size_t>(ua)].P.block<3, 3>(local_offset(a), local_offset(b));
 }
 
+Eigen::Matrix<double, 6, 6> DecoupledFilter::state_cross_covariance(int a, int b) const {
+  const int ua = body_[static_cast<size_t>(a)].user, ub = body_[static_cast<size_t>(b)].user;
+  if (ua != ub) return Eigen::Matrix<double, 6, 6>::Zero();
+  return blocks_[static_cast<size_t>(ua)].P.block<6, 6>(local_offset(a), local_offset(b));
+}
+
 Eigen::MatrixXd DecoupledFilter::covariance() const {
   Eigen::MatrixXd P = Eigen::MatrixXd::Zero(x_.size(), x_.size());
   for (const UserBlock& b : blocks_) P.block(b.offset, b.offset, b.size, b.size) = b.P;

@@ -80,6 +80,7 @@ class DecoupledFilter final : public CovarianceStructure {
   void step(const StepSpan& s, double t, uint64_t step) override;
   Mat3 position_covariance(int body) const override;
   Mat3 position_cross_covariance(int a, int b) const override;
+  Eigen::Matrix<double, 6, 6> state_cross_covariance(int a, int b) const override;
   Eigen::MatrixXd covariance() const override;
   size_t block_count() const override { return blocks_.size(); }
   const Eigen::MatrixXd& block(size_t i, Eigen::Index* offset) const override {

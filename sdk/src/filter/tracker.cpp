@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/limits.hpp"
+#include "filter/motion_model.hpp"
 #include "filter/aggregate_filter.hpp"
 #include "filter/decoupled_filter.hpp"
 
@@ -323,6 +324,39 @@ bool Tracker::relative(uint32_t a, uint32_t b, Vec3* offset, Mat3* covariance) c
   const int ba = body_index(a), bb = body_index(b);
   if (ba >= 0 && bb >= 0) {
     const Mat3 cross = filter_->position_cross_covariance(ba, bb);
+    c -= cross + cross.transpose();
+  }
+  *covariance = 0.5 * (c + c.transpose());
+  return true;
+}
+
+bool Tracker::locate(uint32_t id, double t, TransceiverEstimate* out) const {
+  if (!estimate(id, out)) return false;
+  const int b = body_index(id);
+  const double dt = std::isfinite(time_) ? t - time_ : 0.0;
+  if (b < 0 || !out->initialised || !(dt > 0.0)) return true;
+  const Mat6 A = transceiver_transition(dt);
+  const Mat6 P = A * filter_->state_cross_covariance(b, b) * A.transpose() +
+                 transceiver_process_noise(config_.process_noise_q, dt);
+  out->position += dt * out->velocity;
+  const Mat3 c = P.block<3, 3>(0, 0) + held_.position_covariance(state_, b);
+  out->covariance = 0.5 * (c + c.transpose());
+  return true;
+}
+
+bool Tracker::locate_relative(uint32_t a, uint32_t b, double t, Vec3* offset, Mat3* covariance) const {
+  TransceiverEstimate ea, eb;
+  if (!locate(a, t, &ea) || !locate(b, t, &eb) || !ea.initialised || !eb.initialised) return false;
+  *offset = eb.position - ea.position;
+  Mat3 c = ea.covariance + eb.covariance;
+  const int ba = body_index(a), bb = body_index(b);
+  if (ba >= 0 && bb >= 0) {
+    // The positions at t are A_p [p; v] with A_p = [I, dt I]; their cross-covariance follows.
+    // (The process noise of two transceivers is independent: no cross term.)
+    const double dt = std::isfinite(time_) && t > time_ ? t - time_ : 0.0;
+    Eigen::Matrix<double, 3, 6> Ap;
+    Ap << Mat3::Identity(), dt * Mat3::Identity();
+    const Mat3 cross = Ap * filter_->state_cross_covariance(ba, bb) * Ap.transpose();
     c -= cross + cross.transpose();
   }
   *covariance = 0.5 * (c + c.transpose());

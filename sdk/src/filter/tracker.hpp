@@ -71,6 +71,13 @@ class Tracker {
   bool estimate(uint32_t id, TransceiverEstimate* out) const;
   // position(b) - position(a) and its covariance; false for unknown ids or uninitialised ones.
   bool relative(uint32_t a, uint32_t b, Vec3* offset, Mat3* covariance) const;
+  // Prediction to a display time t >= time() (the C API's comocap_tracker_locate): the estimate
+  // carried forward by the PV model without touching the filter, [p; v] <- A [p; v] and
+  // Cov([p; v]) <- A Cov A^T + Q(t - time()) (eqs 4-5), plus the held modes' term as in
+  // estimate(). Environment transceivers do not move. false for an unknown id; at t = time() the
+  // same as estimate() / relative().
+  bool locate(uint32_t id, double t, TransceiverEstimate* out) const;
+  bool locate_relative(uint32_t a, uint32_t b, double t, Vec3* offset, Mat3* covariance) const;
   const StepDiagnostics& diagnostics() const { return diag_; }
   UserStatus user_status(uint32_t user_id) const;
 
