@@ -173,6 +173,8 @@ namespace Comocap
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetState(TrackerHandle tracker, uint id, ref TransceiverState state);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetStates(TrackerHandle tracker, uint capacity, out uint count, [In, Out] TransceiverState[] states);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetRelative(TrackerHandle tracker, uint a, uint b, ref RelativePosition relative);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerLocate(TrackerHandle tracker, uint id, double time, ref TransceiverState state);
+        [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerLocateRelative(TrackerHandle tracker, uint a, uint b, double time, ref RelativePosition relative);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetDiagnostics(TrackerHandle tracker, ref StepDiagnostics diagnostics);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result TrackerGetUserStatus(TrackerHandle tracker, uint user, ref UserStatus status);
         [UnmanagedFunctionPointer(CallingConvention.Cdecl)] public delegate Result InboxCreate(TrackerHandle tracker, ref InboxConfig config, out IntPtr inbox);
@@ -238,6 +240,8 @@ namespace Comocap
         internal static Fn.TrackerGetState trackerGetState;
         internal static Fn.TrackerGetStates trackerGetStates;
         internal static Fn.TrackerGetRelative trackerGetRelative;
+        internal static Fn.TrackerLocate trackerLocate;
+        internal static Fn.TrackerLocateRelative trackerLocateRelative;
         internal static Fn.TrackerGetDiagnostics trackerGetDiagnostics;
         internal static Fn.TrackerGetUserStatus trackerGetUserStatus;
         internal static Fn.InboxCreate inboxCreate;
@@ -318,6 +322,8 @@ namespace Comocap
                 trackerGetState = Bind<Fn.TrackerGetState>(t.TrackerGetState);
                 trackerGetStates = Bind<Fn.TrackerGetStates>(t.TrackerGetStates);
                 trackerGetRelative = Bind<Fn.TrackerGetRelative>(t.TrackerGetRelative);
+                trackerLocate = Bind<Fn.TrackerLocate>(t.TrackerLocate);
+                trackerLocateRelative = Bind<Fn.TrackerLocateRelative>(t.TrackerLocateRelative);
                 trackerGetDiagnostics = Bind<Fn.TrackerGetDiagnostics>(t.TrackerGetDiagnostics);
                 trackerGetUserStatus = Bind<Fn.TrackerGetUserStatus>(t.TrackerGetUserStatus);
                 inboxCreate = Bind<Fn.InboxCreate>(t.InboxCreate);
@@ -557,6 +563,25 @@ namespace Comocap
             Result r = Plugin.trackerGetRelative(Handle, a, b, ref relative);
             Check(r);
             return r == Result.Success;
+        }
+
+        /// <summary>comocap_tracker_locate: the estimate predicted to a display time (at or after
+        /// Time). Returns Success, Extrapolated (more than 0.1 s ahead: still the prediction) or
+        /// NotReady (no estimate yet); throws for an error.</summary>
+        public Result Locate(uint transceiverId, double time, ref TransceiverState state)
+        {
+            Result r = Plugin.trackerLocate(Handle, transceiverId, time, ref state);
+            Check(r);
+            return r;
+        }
+
+        /// <summary>comocap_tracker_locate_relative: the vector from a to b predicted to a display
+        /// time; results as Locate.</summary>
+        public Result LocateRelative(uint a, uint b, double time, ref RelativePosition relative)
+        {
+            Result r = Plugin.trackerLocateRelative(Handle, a, b, time, ref relative);
+            Check(r);
+            return r;
         }
 
         public void GetDiagnostics(ref StepDiagnostics diagnostics) { Check(Plugin.trackerGetDiagnostics(Handle, ref diagnostics)); }

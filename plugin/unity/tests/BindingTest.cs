@@ -200,6 +200,7 @@ static class BindingTest
         double[] truth = new double[Scene.Body * 3];
         TransceiverState state = TransceiverState.Init();
         RelativePosition relative = RelativePosition.Init();
+        TransceiverState ahead = TransceiverState.Init();
         StepDiagnostics diagnostics = StepDiagnostics.Init();
         ulong rng = Scene.Seed;
         double sumSq = 0.0;
@@ -222,6 +223,9 @@ static class BindingTest
                     ++samples;
                 }
                 tracker.TryGetRelative(Scene.BodyId(0, 12), Scene.BodyId(1, 12), ref relative);
+                // The engine's display time, 15 ms ahead: a prediction, in the allocation-free loop.
+                Result located = tracker.Locate(Scene.BodyId(0, 12), tracker.Time + 0.015, ref ahead);
+                if (located != Result.Success && located != Result.NotReady) Expect(false, "direct: locate answered " + located);
                 if (f > warmUp) allocated += GC.GetAllocatedBytesForCurrentThread() - before;
             }
             double rmsMm = 1000.0 * Math.Sqrt(sumSq / Math.Max(samples, 1));
@@ -230,6 +234,14 @@ static class BindingTest
                               (allocated / (double)(frames - warmUp)).ToString("F1", CultureInfo.InvariantCulture));
             Expect(samples > 0 && rmsMm < 5.0, "direct: the scene is tracked (rms_mm " + rmsMm + ")");
             Expect(allocated == 0, "direct: the per-frame loop allocated " + allocated + " managed bytes");
+            // At the tracker's own time, locate is the state itself.
+            TransceiverState now = TransceiverState.Init(), at = TransceiverState.Init();
+            Expect(tracker.TryGetState(Scene.BodyId(0, 12), ref now), "direct: a state to locate");
+            Expect(tracker.Locate(Scene.BodyId(0, 12), tracker.Time, ref at) == Result.Success, "direct: locate now");
+            Expect(at.Position[0] == now.Position[0] && at.Position[1] == now.Position[1] && at.Position[2] == now.Position[2],
+                   "direct: locate at the tracker's time equals the state");
+            Expect(tracker.Locate(Scene.BodyId(0, 12), tracker.Time + 0.5, ref at) == Result.Extrapolated,
+                   "direct: 0.5 s ahead is extrapolated");
             CompareWithReference(tracker, reference, "direct");
             CheckFailures(tracker, batch);
         }
