@@ -91,7 +91,7 @@ if((COMOCAP_SANITIZE OR COMOCAP_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang"
 endif()
 
 # ---- the layers: one static library per folder of sdk/src ----------------------------------
-# The data's way (docs/architecture.md): core -> filter -> io; core -> motion -> sim, retarget;
+# The data's way (docs/architecture.md): core -> io (a RecordSink of core) -> filter; core -> motion -> sim, retarget;
 # core -> avatar -> retarget. No layer links against that direction. Each
 # layer links PUBLIC exactly the layers it includes, and its headers are reachable only through
 # its target: sdk/src is on no include path; each layer gets an include root of its own in the
@@ -139,7 +139,7 @@ comocap_add_layer(motion LINKS core)
 # sim: the measurement model (the scenario: simulated ranges, headset fixes, truth).
 comocap_add_layer(sim LINKS core motion)
 # io: the wire format, UDP, recordings, ordering and ingest.
-comocap_add_layer(io LINKS core filter PUBLIC_DEPS Threads::Threads)
+comocap_add_layer(io LINKS core PUBLIC_DEPS Threads::Threads)
 # avatar: glTF/VRM import (the only user of tinygltf, whose header includes stb_image), skinning.
 comocap_add_layer(avatar LINKS core PRIVATE_DEPS TinyGLTF::TinyGLTF PkgConfig::STB)
 # retarget: skeleton, solver, calibration, avatar retargeting, contacts. Its reference skeleton

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "filter/tracker_sink.hpp"
 #include "common/counting_new.hpp"
 #include "io/crc32.hpp"
 #include "io_helpers.hpp"
@@ -295,7 +296,7 @@ TEST(Ingest, RefusedByTheFilterCountsAsInvalid) {
   auto in = make_ingest({7});
   const auto d = datagram(7, 1, {rm(0.1, 100, 1000), rm(0.1, 100, 4242), rm(0.1, 100, 100)});
   in->offer_datagram(d.data(), d.size());
-  TrackerSink sink(tracker.get());
+  filter::TrackerSink sink(tracker.get());
   EXPECT_EQ(in->flush(&sink), 1u);
   const auto st = in->sender_stats()[0];
   EXPECT_EQ(st.applied, 1u);
@@ -361,7 +362,7 @@ TEST(Ingest, PerturbedArrivalGivesTheCleanStreamsEstimatesExactly) {
   auto run = [&](const std::vector<const testing::Datagram*>& order, size_t drain_every) {
     auto tracker = testing::make_tracker(s.rig());
     auto in = make_ingest(s.body_ids(), window);
-    TrackerSink sink(tracker.get());
+    filter::TrackerSink sink(tracker.get());
     size_t k = 0;
     for (const testing::Datagram* d : order) {
       in->offer_datagram(d->bytes.data(), d->bytes.size());

@@ -10,6 +10,7 @@
 #include <iterator>
 #include <thread>
 
+#include "filter/tracker_sink.hpp"
 #include "core/limits.hpp"
 #include "io/source.hpp"
 #include "io_helpers.hpp"
@@ -188,7 +189,7 @@ TEST(Recording, ReplayIsBitIdenticalToTheLiveRunEveryTime) {
     rc.max_chunk_records = 37;
     ASSERT_TRUE(RecordingWriter::create(path, s.rig(), rc, &w).is_ok());
     in->set_observer(w.get());
-    TrackerSink sink(live.get());
+    filter::TrackerSink sink(live.get());
     for (const auto& d : testing::perturb(clean, 2.0, 0.1, 0.0, 5)) {
       in->offer_datagram(d->bytes.data(), d->bytes.size());
       in->drain(&sink);
@@ -202,7 +203,7 @@ TEST(Recording, ReplayIsBitIdenticalToTheLiveRunEveryTime) {
     ASSERT_TRUE(st.is_ok()) << st.message();
     ASSERT_TRUE(src->recording()->has_rig);
     auto replayed = testing::make_tracker(src->recording()->rig);
-    TrackerSink sink(replayed.get());
+    filter::TrackerSink sink(replayed.get());
     comocap_result r = COMOCAP_SUCCESS;
     int guard = 0;
     while (r == COMOCAP_SUCCESS && ++guard < 100000) r = src->drain(&sink, 100, nullptr);

@@ -7,6 +7,7 @@
 #include <random>
 #include <thread>
 
+#include "filter/tracker_sink.hpp"
 #include "io/crc32.hpp"
 #include "io/source.hpp"
 #include "io_helpers.hpp"
@@ -83,7 +84,7 @@ TEST(Udp, MalformedDatagramsOverLoopbackAreCountedNothingApplied) {
   for (const auto& b : bad) ASSERT_TRUE(lb.send(b));
   ASSERT_TRUE(wait_for_datagrams(lb.source->ingest(), lb.sent));
   auto tracker = testing::make_tracker(s.rig());
-  TrackerSink sink(tracker.get());
+  filter::TrackerSink sink(tracker.get());
   size_t applied = 1;
   lb.source->drain(&sink, 0, &applied);
   lb.source->finish(&sink);
@@ -101,7 +102,7 @@ void garbage_burst(const std::string& host) {
   Loopback lb = open_loopback(host, s, 0.0);
   ASSERT_TRUE(lb.source && lb.sender);
   auto tracker = testing::make_tracker(s.rig());
-  TrackerSink sink(tracker.get());
+  filter::TrackerSink sink(tracker.get());
   std::mt19937_64 rng(99);
   const size_t garbage = 10000;
   size_t garbage_sent = 0, real_sent = 0;
@@ -161,7 +162,7 @@ TEST(Udp, LossReorderAndDuplicationGiveTheCleanStreamsEstimates) {
     Loopback lb = open_loopback("127.0.0.1", s, window);
     EXPECT_TRUE(lb.source && lb.sender);
     auto tracker = testing::make_tracker(s.rig());
-    TrackerSink sink(tracker.get());
+    filter::TrackerSink sink(tracker.get());
     for (const auto* d : order) {
       EXPECT_TRUE(lb.send(d->bytes));
       if (lb.sent % 64 == 0) {

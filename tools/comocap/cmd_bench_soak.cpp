@@ -34,6 +34,7 @@
 #include "command.hpp"
 #include "filter/tracker.hpp"
 #include "io/crc32.hpp"
+#include "filter/tracker_sink.hpp"
 #include "io/recording.hpp"
 #include "io/source.hpp"
 #include "io/udp.hpp"
@@ -42,6 +43,7 @@
 namespace {
 
 namespace io = comocap::io;
+namespace filter = comocap::filter;
 using Clock = std::chrono::steady_clock;
 
 struct SoakOptions {
@@ -368,7 +370,7 @@ int run_soak(const SoakOptions& o) {
     return comocap::tool::kExitFailure;
   }
   std::unique_ptr<comocap::filter::Tracker> live = make_tracker(session.rig(), session);
-  io::TrackerSink sink(live.get());
+  filter::TrackerSink sink(live.get());
   io::RecorderConfig rc;
   std::vector<std::string> segments;
   std::unique_ptr<io::RecordingWriter> writer;
@@ -465,7 +467,7 @@ int run_soak(const SoakOptions& o) {
     }
     if (!replay) replay = make_tracker(file->recording()->rig, session);
     replay_skipped_bytes += file->recording()->skipped_bytes;
-    io::TrackerSink rs(replay.get());
+    filter::TrackerSink rs(replay.get());
     size_t n = 0;
     while (file->drain(&rs, 0, &n) != COMOCAP_END_OF_STREAM) replayed += n;
     replayed += n;

@@ -24,6 +24,7 @@
 
 #include "avatar/gltf_import.hpp"
 #include "filter/tracker.hpp"
+#include "filter/tracker_sink.hpp"
 #include "io/ingest.hpp"
 #include "io/source.hpp"
 #include "lab/frame_source.hpp"
@@ -172,7 +173,7 @@ class FrameRecorder final : public io::RecordSink {
   }
 
  private:
-  io::TrackerSink sink_;
+  filter::TrackerSink sink_;
   filter::Tracker* tracker_;
   TrackedSource* src_;
 };

@@ -13,11 +13,13 @@
 #include "command.hpp"
 #include "filter/tracker.hpp"
 #include "io/crc32.hpp"
+#include "filter/tracker_sink.hpp"
 #include "io/source.hpp"
 
 namespace {
 
 namespace io = comocap::io;
+namespace filter = comocap::filter;
 
 // Applies to the tracker, and after each step compares the estimates with the truth of that time.
 class TruthCheckingSink final : public io::RecordSink {
@@ -45,7 +47,7 @@ class TruthCheckingSink final : public io::RecordSink {
   uint64_t missing_ = 0, steps_ = 0;
 
  private:
-  io::TrackerSink sink_;
+  filter::TrackerSink sink_;
   comocap::filter::Tracker* tracker_;
   std::map<double, std::vector<io::TruthRecord>> truth_;
 };

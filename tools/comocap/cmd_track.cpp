@@ -12,6 +12,7 @@
 #include "core/rig.hpp"
 #include "filter/tracker.hpp"
 #include "io/crc32.hpp"
+#include "filter/tracker_sink.hpp"
 #include "io/recording.hpp"
 #include "io/source.hpp"
 
@@ -87,7 +88,7 @@ int run_track(const TrackOptions& o) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  io::TrackerSink sink(tracker.get());
+  comocap::filter::TrackerSink sink(tracker.get());
   const auto start = std::chrono::steady_clock::now();
   if (!source->is_file()) {
     std::fprintf(stderr, "comocap track: listening on %s (port %u)%s\n", o.source.c_str(), source->local_port(),

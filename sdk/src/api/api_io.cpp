@@ -4,6 +4,7 @@
 
 #include "api/api_internal.hpp"
 #include "comocap/comocap_io.h"
+#include "filter/tracker_sink.hpp"
 #include "io/recording.hpp"
 #include "io/source.hpp"
 #include "io/wire.hpp"
@@ -16,6 +17,7 @@ using comocap::api::resolve;
 using comocap::api::retire;
 using comocap::api::RigObject;
 namespace io = comocap::io;
+namespace filter = comocap::filter;
 
 namespace {
 
@@ -30,7 +32,7 @@ struct SourceObject : comocap::api::HandleBase {
   using Handle = comocap_source;
   std::unique_ptr<io::Source> source;
   comocap_tracker tracker = nullptr;  // handles, resolved at each use: a destroyed one is refused
-  std::unique_ptr<io::TrackerSink> sink;
+  std::unique_ptr<filter::TrackerSink> sink;
   comocap_recorder recorder = nullptr;
   // The producer side may run on other threads: its own messages stay out of last_error.
 };
@@ -81,7 +83,7 @@ void copy_stats(const io::SenderStats& s, comocap_sender_stats* out) {
 comocap_result engine_side(SourceObject* source) {
   comocap::filter::Tracker* t = comocap::api::tracker_of(source->tracker);
   if (!t) return source->fail(COMOCAP_ERROR_CALL_ORDER, "no live tracker attached (comocap_source_attach)");
-  if (!source->sink) source->sink = std::make_unique<io::TrackerSink>(t);
+  if (!source->sink) source->sink = std::make_unique<filter::TrackerSink>(t);
   RecorderObject* recorder = resolve<RecorderObject>(source->recorder);
   source->source->ingest().set_observer(recorder ? recorder->writer.get() : nullptr);
   return COMOCAP_SUCCESS;

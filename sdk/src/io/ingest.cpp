@@ -6,7 +6,6 @@
 #include <ctime>
 #include <limits>
 
-#include "filter/tracker.hpp"
 
 namespace comocap::io {
 namespace {
@@ -83,25 +82,6 @@ struct Ingest::Slot {
     }
   }
 };
-
-comocap_result TrackerSink::apply(const RangeMeasurement& m) {
-  Status s = tracker_->push_range(m);
-  if (!s) {
-    last_error_ = s.message();
-    return s.code();
-  }
-  return COMOCAP_SUCCESS;
-}
-
-comocap_result TrackerSink::advance(double time) {
-  if (std::isfinite(tracker_->time()) && time < tracker_->time()) return COMOCAP_SUCCESS;
-  Status s = tracker_->advance(time);
-  if (!s) {
-    last_error_ = s.message();
-    return s.code();
-  }
-  return COMOCAP_SUCCESS;
-}
 
 Status IngestConfig::validate() const {
   if (!std::isfinite(reorder_window) || reorder_window < 0.0 || reorder_window > 60.0) {

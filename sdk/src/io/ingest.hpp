@@ -26,13 +26,10 @@
 #include <string>
 #include <vector>
 
+#include "core/record_sink.hpp"
 #include "core/status.hpp"
 #include "core/types.hpp"
 #include "io/wire.hpp"
-
-namespace comocap::filter {
-class Tracker;
-}
 
 namespace comocap::io {
 
@@ -62,27 +59,9 @@ struct IngestTotals {
   uint64_t rejected[kDecodeErrorCount] = {};
 };
 
-// Where released records go. The filter adapter is TrackerSink; benchmarks count.
-class RecordSink {
- public:
-  virtual ~RecordSink() = default;
-  // COMOCAP_SUCCESS when applied; TIME_BACKWARDS counts as late; any other error as invalid.
-  virtual comocap_result apply(const RangeMeasurement& m) = 0;
-  // Stepped mode: every record up to `time` has been handed over.
-  virtual comocap_result advance(double time) = 0;
-};
-
-class TrackerSink final : public RecordSink {
- public:
-  explicit TrackerSink(filter::Tracker* tracker) : tracker_(tracker) {}
-  comocap_result apply(const RangeMeasurement& m) override;
-  comocap_result advance(double time) override;
-  const std::string& last_error() const { return last_error_; }
-
- private:
-  filter::Tracker* tracker_;
-  std::string last_error_;
-};
+// Where released records go (core/record_sink.hpp): the filter's adapter is
+// filter::TrackerSink; benchmarks count.
+using RecordSink = comocap::RecordSink;
 
 enum class ApplyMode {
   Push,     // hand records to the sink as soon as the window releases them; the engine advances
